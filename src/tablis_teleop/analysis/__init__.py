@@ -1,0 +1,1 @@
+"""Bag -> metrics -> figures -> report."""

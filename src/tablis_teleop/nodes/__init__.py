@@ -1,0 +1,1 @@
+"""Thin rclpy node adapters: params -> config -> core -> publish."""

@@ -1,0 +1,1 @@
+"""Graph YAML -> processes on emulated hosts, link emulation, supervision, recording."""
