@@ -23,6 +23,43 @@ from tablis_teleop.core.errors import ConfigError
 
 C = TypeVar("C")
 
+_NO_DEFAULT = object()
+
+
+def param(
+    default: Any = _NO_DEFAULT,
+    description: str = "",
+    *,
+    lo: float | None = None,
+    hi: float | None = None,
+    choices: tuple[Any, ...] | None = None,
+) -> Any:
+    """A dataclass field with a parameter schema: description, range, choices.
+
+    ``config_from_mapping`` enforces the range (inclusive) and the choices; the
+    node adapter turns the same schema into a ROS ``ParameterDescriptor``.
+    Mutable defaults (lists) are not allowed: use tuples.
+    """
+    metadata = {"description": description, "lo": lo, "hi": hi, "choices": choices}
+    if default is _NO_DEFAULT:
+        return dataclasses.field(metadata=metadata)
+    return dataclasses.field(default=default, metadata=metadata)
+
+
+def check_schema(value: Any, field: dataclasses.Field, source: str, key: str) -> None:
+    """Raise ConfigError if ``value`` violates the range/choices in ``field.metadata``."""
+    meta = field.metadata
+    lo, hi, choices = meta.get("lo"), meta.get("hi"), meta.get("choices")
+    values = value if isinstance(value, tuple) else (value,)
+    for v in values:
+        if isinstance(v, int | float) and not isinstance(v, bool):
+            if lo is not None and v < lo:
+                raise ConfigError(source, key, value, f"below the minimum {lo}")
+            if hi is not None and v > hi:
+                raise ConfigError(source, key, value, f"above the maximum {hi}")
+    if choices is not None and value not in choices:
+        raise ConfigError(source, key, value, f"not one of {list(choices)}")
+
 
 def _coerce(value: Any, annotation: Any, source: str, key: str) -> Any:
     """Convert ``value`` to ``annotation`` where that is lossless, else raise."""
@@ -108,6 +145,7 @@ def config_from_mapping(
     for name, field in fields.items():
         if name in mapping:
             kwargs[name] = _coerce(mapping[name], hints[name], source, prefix + name)
+            check_schema(kwargs[name], field, source, prefix + name)
         elif field.default is dataclasses.MISSING and field.default_factory is dataclasses.MISSING:
             raise ConfigError(source, prefix + name, None, "required key is missing")
     try:

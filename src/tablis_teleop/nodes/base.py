@@ -1,0 +1,83 @@
+"""Shared plumbing of every node process: main loop, clocks, throttled diagnostics.
+
+``run_node(factory)`` is the ``main()`` of every node module: it initialises
+rclpy, builds the node, spins it, and maps failures to exit codes the
+orchestrator understands:
+
+* 0  clean shutdown (SIGINT/SIGTERM);
+* 2  bad configuration (``ConfigError``: file/key/value printed on one line);
+* 1  anything else (a traceback: a bug; the orchestrator may restart the node).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Callable, Sequence
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from tablis_teleop.core.errors import ConfigError, InputRejected
+
+EXIT_CONFIG_ERROR = 2
+
+# Latest-sample streams: a late sample is worth less than the next one, so no
+# retransmission (as the thesis' ROS link ran in UDP mode).
+STREAM_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=5, reliability=ReliabilityPolicy.BEST_EFFORT
+)
+# Events and slow state that must arrive (mode changes, statistics).
+RELIABLE_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=20, reliability=ReliabilityPolicy.RELIABLE
+)
+
+
+def wall_ns() -> int:
+    """CLOCK_REALTIME in ns: comparable across processes and emulated hosts."""
+    return time.time_ns()
+
+
+class RejectionCounter:
+    """Counts rejected inputs per reason and logs them at most once per period."""
+
+    def __init__(self, node: Node, what: str, period_s: float = 2.0) -> None:
+        self._node = node
+        self._what = what
+        self._period_s = period_s
+        self.count = 0
+        self.by_field: dict[str, int] = {}
+
+    def reject(self, error: InputRejected) -> None:
+        """Count ``error`` and log it (throttled)."""
+        self.count += 1
+        self.by_field[error.field] = self.by_field.get(error.field, 0) + 1
+        self._node.get_logger().warning(
+            f"rejected {self._what} ({self.count} so far): {error}",
+            throttle_duration_sec=self._period_s,
+        )
+
+
+def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None) -> int:
+    """Run one node until shutdown; return the process exit code (see module docstring)."""
+    # rclpy's default signal handlers turn SIGINT and SIGTERM (the
+    # orchestrator's stop) into a shutdown, so spin() returns normally.
+    rclpy.init(args=list(args) if args is not None else sys.argv)
+    node = None
+    try:
+        node = factory()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        executor.spin()
+    except ConfigError as exc:
+        print(f"configuration error: {exc}", file=sys.stderr, flush=True)
+        return EXIT_CONFIG_ERROR
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0

@@ -1,0 +1,37 @@
+"""Echo delay probes from inside a control process (thesis Fig 5.3).
+
+Any node that runs a control loop embeds one ``ProbeReflector``: it answers
+``/delay/probe/<segment>/out`` on ``/delay/probe/<segment>/back`` with its own
+wall time and name, so the boundary prober measures the delay down to that
+control process. Probes are answered in the subscription callback, i.e. as
+soon as the node's executor gets to them, like the thesis' reflecting RTC.
+"""
+
+from __future__ import annotations
+
+from rclpy.node import Node
+from tablis_interfaces.msg import DelayProbe
+
+from tablis_teleop.nodes.base import STREAM_QOS, wall_ns
+
+
+def probe_topics(segment: str) -> tuple[str, str]:
+    """(outgoing, returning) topic names of one delay segment."""
+    return f"/delay/probe/{segment}/out", f"/delay/probe/{segment}/back"
+
+
+class ProbeReflector:
+    """Subscribes to a segment's outgoing probes and echoes them back."""
+
+    def __init__(self, node: Node, segment: str) -> None:
+        out_topic, back_topic = probe_topics(segment)
+        self._name = node.get_fully_qualified_name()
+        self._pub = node.create_publisher(DelayProbe, back_topic, STREAM_QOS)
+        self._sub = node.create_subscription(DelayProbe, out_topic, self._on_probe, STREAM_QOS)
+        self.reflected = 0
+
+    def _on_probe(self, probe: DelayProbe) -> None:
+        probe.reflected_wall_ns = wall_ns()
+        probe.reflected_by = self._name
+        self._pub.publish(probe)
+        self.reflected += 1

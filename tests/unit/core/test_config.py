@@ -1,0 +1,48 @@
+from dataclasses import dataclass
+
+import pytest
+
+from tablis_teleop.core.config import config_from_mapping, param, require
+from tablis_teleop.core.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class Inner:
+    gain: float = param(1.0, "a gain", lo=0.0, hi=10.0)
+
+
+@dataclass(frozen=True)
+class Outer:
+    rate_hz: float = param(500.0, "loop rate", lo=1.0, hi=2000.0)
+    mode: str = param("a", "mode", choices=("a", "b"))
+    names: tuple[str, ...] = ("x",)
+    inner: Inner = Inner()
+    count: int = 1
+
+    def __post_init__(self):
+        require(self.count >= 0, "Outer", "count", self.count, "must be >= 0")
+
+
+def test_builds_and_coerces():
+    cfg = config_from_mapping(Outer, {"rate_hz": 100, "names": ["a", "b"], "inner": {"gain": 2}}, "f.yaml")
+    assert cfg == Outer(rate_hz=100.0, names=("a", "b"), inner=Inner(gain=2.0))
+
+
+@pytest.mark.parametrize(("mapping", "key", "reason"), [
+    ({"rate": 1}, "rate", "unknown key"),
+    ({"rate_hz": 0.5}, "rate_hz", "below the minimum"),
+    ({"rate_hz": "fast"}, "rate_hz", "expected a number"),
+    ({"rate_hz": float("nan")}, "rate_hz", "finite"),
+    ({"mode": "c"}, "mode", "not one of"),
+    ({"inner": {"gain": 11}}, "inner.gain", "above the maximum"),
+    ({"inner": {"gian": 1}}, "inner.gian", "unknown key"),
+    ({"count": -1}, "count", "must be >= 0"),
+    ({"count": True}, "count", "expected an integer"),
+])
+def test_errors_name_file_key_value(mapping, key, reason):
+    with pytest.raises(ConfigError) as err:
+        config_from_mapping(Outer, mapping, "config/params/x.yaml")
+    assert err.value.source == "config/params/x.yaml"
+    assert err.value.key == key
+    assert reason in err.value.reason
+    assert "config/params/x.yaml" in str(err.value)
