@@ -172,7 +172,9 @@ def _balance_to_msg(d: ct.BalanceState) -> tm.BalanceState:
 def _balance_from_msg(m: tm.BalanceState) -> ct.BalanceState:
     points = {name: xyz(getattr(m, name.removesuffix("_m"))) for name in _BALANCE_POINTS}
     scalars = {name: getattr(m, name) for name in _BALANCE_SCALARS}
-    region = np.array([[p.x, p.y] for p in m.support_region.points], dtype=np.float64).reshape(-1, 2)
+    region = np.array([[p.x, p.y] for p in m.support_region.points], dtype=np.float64).reshape(
+        -1, 2
+    )
     return ct.BalanceState(
         stamp_ns=ns_from_time(m.header.stamp),
         com_velocity_mps=xyz(m.com_velocity),
@@ -242,7 +244,9 @@ def _wrenches_to_msg(d: ct.LimbWrenches) -> tm.LimbWrenches:
 
 def _wrenches_from_msg(m: tm.LimbWrenches) -> ct.LimbWrenches:
     limbs = {limb: _limb_wrench_from_msg(getattr(m, limb)) for limb in ct.LIMBS}
-    return ct.LimbWrenches(stamp_ns=ns_from_time(m.header.stamp), trace=trace_from_msg(m.trace), **limbs)
+    return ct.LimbWrenches(
+        stamp_ns=ns_from_time(m.header.stamp), trace=trace_from_msg(m.trace), **limbs
+    )
 
 
 # --- floor heights, delay -------------------------------------------------------
@@ -320,7 +324,9 @@ def _haptic_to_msg(d: ct.HapticState) -> tm.HapticState:
 
 
 def _haptic_from_msg(m: tm.HapticState) -> ct.HapticState:
-    taus = {name: np.array(getattr(m, name), dtype=np.float64) for name in ct.HapticState.TAU_FIELDS}
+    taus = {
+        name: np.array(getattr(m, name), dtype=np.float64) for name in ct.HapticState.TAU_FIELDS
+    }
     return ct.HapticState(
         stamp_ns=ns_from_time(m.header.stamp), joint_names=tuple(m.joint_names),
         limbs=tuple(_limb_haptics_from_msg(limb) for limb in m.limbs),

@@ -11,10 +11,16 @@ def _params(**values):
 
 def test_boundary_and_reflectors_measure_both_segments(ros):
     ros.add(DelayProber, parameter_overrides=_params(probe_rate_hz=200.0, stats_period_s=0.5))
-    ros.add(DelayProber, namespace="m",
-            parameter_overrides=_params(role="reflector", segments=["master"]))
-    ros.add(DelayProber, namespace="s",
-            parameter_overrides=_params(role="reflector", segments=["slave"]))
+    ros.add(
+        DelayProber,
+        namespace="m",
+        parameter_overrides=_params(role="reflector", segments=["master"]),
+    )
+    ros.add(
+        DelayProber,
+        namespace="s",
+        parameter_overrides=_params(role="reflector", segments=["slave"]),
+    )
     stats = ros.collect(DelayStatistics, STATISTICS_TOPIC)
     completed = ros.collect(DelayProbe, COMPLETED_TOPIC, STREAM_QOS)
 
@@ -32,8 +38,12 @@ def test_boundary_and_reflectors_measure_both_segments(ros):
 
 
 def test_missing_reflector_counts_losses(ros):
-    ros.add(DelayProber, parameter_overrides=_params(
-        segments=["slave"], probe_rate_hz=100.0, stats_period_s=0.3, loss_timeout_s=0.1))
+    ros.add(
+        DelayProber,
+        parameter_overrides=_params(
+            segments=["slave"], probe_rate_hz=100.0, stats_period_s=0.3, loss_timeout_s=0.1
+        ),
+    )
     stats = ros.collect(DelayStatistics, STATISTICS_TOPIC)
     assert ros.spin_until(lambda: any(s.lost > 5 for s in stats), timeout_s=10.0)
     lossy = [s for s in stats if s.lost > 5]

@@ -88,7 +88,8 @@ def _coerce(value: Any, annotation: Any, source: str, key: str) -> Any:
         if len(args) != len(value):
             raise ConfigError(source, key, value, f"expected {len(args)} items")
         return tuple(
-            _coerce(v, a, source, f"{key}[{i}]") for i, (v, a) in enumerate(zip(args, value, strict=True))
+            _coerce(v, a, source, f"{key}[{i}]")
+            for i, (v, a) in enumerate(zip(args, value, strict=True))
         )
     if dataclasses.is_dataclass(annotation) and isinstance(annotation, type):
         if isinstance(value, annotation):
@@ -131,6 +132,7 @@ def config_from_mapping(
     Raises:
         ConfigError: on an unknown key, a missing required key, a value of the
             wrong type, or whatever the dataclass' own validation rejects.
+
     """
     if not dataclasses.is_dataclass(cls):
         raise TypeError(f"{cls!r} is not a dataclass")
@@ -139,7 +141,10 @@ def config_from_mapping(
     unknown = sorted(set(mapping) - set(fields))
     if unknown:
         raise ConfigError(
-            source, prefix + unknown[0], mapping[unknown[0]], f"unknown key (known: {sorted(fields)})"
+            source,
+            prefix + unknown[0],
+            mapping[unknown[0]],
+            f"unknown key (known: {sorted(fields)})",
         )
     kwargs = {}
     for name, field in fields.items():

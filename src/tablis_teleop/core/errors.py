@@ -19,6 +19,7 @@ class ConfigError(TeleopError, ValueError):
         key: dotted key of the offending entry, e.g. ``"nodes[2].host"``.
         value: the offending value (``None`` when the key is missing).
         reason: human-readable explanation.
+
     """
 
     def __init__(self, source: str, key: str, value: object, reason: str) -> None:
@@ -36,6 +37,7 @@ class InputRejected(TeleopError, ValueError):
         field: which part of the input was bad, e.g. ``"left_hand.orientation"``.
         value: the offending value (possibly truncated for logging).
         reason: human-readable explanation.
+
     """
 
     def __init__(self, field: str, value: object, reason: str) -> None:

@@ -272,4 +272,10 @@ class HapticState:
     feedback_stale: bool
     trace: tuple[StageStamp, ...] = ()
 
-    TAU_FIELDS = ("tau_gcomp_nm", "tau_jlimit_nm", "tau_refpos_nm", "tau_feedback_nm", "tau_total_nm")
+    TAU_FIELDS = (
+        "tau_gcomp_nm",
+        "tau_jlimit_nm",
+        "tau_refpos_nm",
+        "tau_feedback_nm",
+        "tau_total_nm",
+    )

@@ -83,7 +83,8 @@ class DelayProber(Node):
             self.windows[segment] = DelayWindow(segment, window_config)
             self._out[segment] = self.create_publisher(DelayProbe, out_topic, STREAM_QOS)
             self._subs.append(self.create_subscription(
-                DelayProbe, back_topic, lambda m, s=segment: self._on_echo(s, m), STREAM_QOS))  # fmt: skip
+                DelayProbe, back_topic, lambda m, s=segment: self._on_echo(s, m), STREAM_QOS
+            ))  # fmt: skip
         self._seq = 0
         self._stats_pub = self.create_publisher(DelayStatisticsMsg, STATISTICS_TOPIC, RELIABLE_QOS)
         self._completed_pub = self.create_publisher(DelayProbe, COMPLETED_TOPIC, STREAM_QOS)
@@ -117,6 +118,9 @@ class DelayProber(Node):
         now_ns = wall_ns()
         for window in self.windows.values():
             self._stats_pub.publish(to_msg(window.summary(now_ns * 1e-9, now_ns)))
+
+
+CONFIG = DelayProberConfig
 
 
 def main(args: list[str] | None = None) -> int:

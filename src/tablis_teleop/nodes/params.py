@@ -85,7 +85,9 @@ def _descriptor(leaf: _Leaf) -> ParameterDescriptor:
     lo, hi = meta.get("lo"), meta.get("hi")
     if lo is not None and hi is not None and typing.get_origin(leaf.annotation) is not tuple:
         if leaf.annotation is float:
-            desc.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi))]
+            desc.floating_point_range = [
+                FloatingPointRange(from_value=float(lo), to_value=float(hi))
+            ]
         elif leaf.annotation is int:
             desc.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=1)]
     if meta.get("choices"):
@@ -117,16 +119,18 @@ class ParamBinding(Generic[C]):
         self._listeners: list[Callable[[C], None]] = []
         values: dict[tuple[str, ...], Any] = {}
         for leaf in self._leaves.values():
+            descriptor = _descriptor(leaf)
+            # An empty list has no element type; declare by type instead.
+            initial = (Parameter.Type(descriptor.type) if leaf.default == ()
+                       else _ros_value(leaf.default))  # fmt: skip
             try:
-                param = node.declare_parameter(
-                    leaf.name, _ros_value(leaf.default), _descriptor(leaf)
-                )
+                param = node.declare_parameter(leaf.name, initial, descriptor)
             except (InvalidParameterTypeException, InvalidParameterValueException) as exc:
-                given = node._parameter_overrides.get(leaf.name)  # noqa: SLF001 (no public getter)
+                given = node._parameter_overrides.get(leaf.name)
                 value = given.value if given is not None else None
                 raise ConfigError(f"node {node.get_name()} parameters", leaf.name, value,
                                   str(exc).splitlines()[0]) from exc  # fmt: skip
-            values[leaf.path] = param.value
+            values[leaf.path] = leaf.default if param.value is None else param.value
         self._values = values
         self.config: C = self._build(values, f"node {node.get_name()} parameters")
         node.add_on_set_parameters_callback(self._on_set)
@@ -148,7 +152,9 @@ class ParamBinding(Generic[C]):
         try:
             config = self._build(candidate, f"node {self._node.get_name()} set_parameters")
         except ConfigError as exc:
-            return SetParametersResult(successful=False, reason=f"{exc.key}={exc.value!r}: {exc.reason}")
+            return SetParametersResult(
+                successful=False, reason=f"{exc.key}={exc.value!r}: {exc.reason}"
+            )
         self._values = candidate
         self.config = config
         for listener in self._listeners:

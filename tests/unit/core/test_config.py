@@ -24,21 +24,26 @@ class Outer:
 
 
 def test_builds_and_coerces():
-    cfg = config_from_mapping(Outer, {"rate_hz": 100, "names": ["a", "b"], "inner": {"gain": 2}}, "f.yaml")
+    cfg = config_from_mapping(
+        Outer, {"rate_hz": 100, "names": ["a", "b"], "inner": {"gain": 2}}, "f.yaml"
+    )
     assert cfg == Outer(rate_hz=100.0, names=("a", "b"), inner=Inner(gain=2.0))
 
 
-@pytest.mark.parametrize(("mapping", "key", "reason"), [
-    ({"rate": 1}, "rate", "unknown key"),
-    ({"rate_hz": 0.5}, "rate_hz", "below the minimum"),
-    ({"rate_hz": "fast"}, "rate_hz", "expected a number"),
-    ({"rate_hz": float("nan")}, "rate_hz", "finite"),
-    ({"mode": "c"}, "mode", "not one of"),
-    ({"inner": {"gain": 11}}, "inner.gain", "above the maximum"),
-    ({"inner": {"gian": 1}}, "inner.gian", "unknown key"),
-    ({"count": -1}, "count", "must be >= 0"),
-    ({"count": True}, "count", "expected an integer"),
-])
+@pytest.mark.parametrize(
+    ("mapping", "key", "reason"),
+    [
+        ({"rate": 1}, "rate", "unknown key"),
+        ({"rate_hz": 0.5}, "rate_hz", "below the minimum"),
+        ({"rate_hz": "fast"}, "rate_hz", "expected a number"),
+        ({"rate_hz": float("nan")}, "rate_hz", "finite"),
+        ({"mode": "c"}, "mode", "not one of"),
+        ({"inner": {"gain": 11}}, "inner.gain", "above the maximum"),
+        ({"inner": {"gian": 1}}, "inner.gian", "unknown key"),
+        ({"count": -1}, "count", "must be >= 0"),
+        ({"count": True}, "count", "expected an integer"),
+    ],
+)
 def test_errors_name_file_key_value(mapping, key, reason):
     with pytest.raises(ConfigError) as err:
         config_from_mapping(Outer, mapping, "config/params/x.yaml")

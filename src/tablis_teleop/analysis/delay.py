@@ -1,0 +1,95 @@
+"""Delay-prober results from a recording: statistics table and delay-over-time plot.
+
+Mirrors thesis Fig 5.4-5.6 (master and slave segment delay over time under a
+nominal, a loaded and an interfered Wi-Fi link).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from tablis_teleop.analysis.bags import read_topics
+
+# Thesis 5.3.2 (Fig 5.4-5.6): mean round trip master ~3 ms, slave ~4 ms with
+# one Wi-Fi hop (ping ~2 ms); iperf load raises the slave delay while on;
+# interference produces sporadic spikes up to ~120 ms.
+THESIS_REFERENCE = {
+    ("nominal", "master"): "mean ≈ 3 ms",
+    ("nominal", "slave"): "mean ≈ 4 ms",
+    ("loaded", "slave"): "rises while iperf runs",
+    ("interference", "slave"): "spikes to ≈ 120 ms",
+}
+
+
+@dataclass(frozen=True)
+class DelaySamples:
+    """Completed probes of one segment: boundary wall time (s, from run start) and RTT (s)."""
+
+    segment: str
+    t_s: np.ndarray
+    rtt_s: np.ndarray
+    sent: int
+    lost: int
+
+    def summary(self) -> dict[str, float]:
+        """Count, mean, p50, p99, max (ms) and loss ratio over the whole run."""
+        r = self.rtt_s * 1e3
+        due = len(r) + self.lost
+        if len(r) == 0:
+            return {"count": 0, "mean_ms": 0.0, "p50_ms": 0.0, "p99_ms": 0.0, "max_ms": 0.0,
+                    "loss": (self.lost / due) if due else 0.0}  # fmt: skip
+        p50, p99 = np.percentile(r, [50, 99])
+        return {"count": len(r), "mean_ms": float(r.mean()), "p50_ms": float(p50),
+                "p99_ms": float(p99), "max_ms": float(r.max()),
+                "loss": (self.lost / due) if due else 0.0}  # fmt: skip
+
+
+def load_delay_samples(bag: Path) -> dict[str, DelaySamples]:
+    """Per-segment probes and loss counts from ``/delay/completed`` and ``/delay/statistics``."""
+    times: dict[str, list[float]] = {}
+    rtts: dict[str, list[float]] = {}
+    sent: dict[str, int] = {}
+    lost: dict[str, int] = {}
+    t0 = None
+    for _host, topic, _stamp, msg in read_topics(bag, ("/delay/completed", "/delay/statistics")):
+        if topic == "/delay/completed":
+            t0 = msg.sent_wall_ns if t0 is None else min(t0, msg.sent_wall_ns)
+            times.setdefault(msg.segment, []).append(msg.sent_wall_ns)
+            rtts.setdefault(msg.segment, []).append(
+                (msg.returned_wall_ns - msg.sent_wall_ns) * 1e-9
+            )
+        else:
+            sent[msg.segment] = sent.get(msg.segment, 0) + msg.sent
+            lost[msg.segment] = lost.get(msg.segment, 0) + msg.lost
+    out = {}
+    for segment in sorted(set(times) | set(sent)):
+        t = (np.asarray(times.get(segment, []), dtype=np.int64) - (t0 or 0)) * 1e-9
+        out[segment] = DelaySamples(segment, t, np.asarray(rtts.get(segment, [])),
+                                    sent.get(segment, 0), lost.get(segment, 0))  # fmt: skip
+    return out
+
+
+def plot_delay_over_time(runs: dict[str, dict[str, DelaySamples]], path: Path) -> Path:
+    """One panel per link profile: each segment's round trip (ms) over time, like Fig 5.4-5.6."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(len(runs), 1, figsize=(8, 2.4 * len(runs)), squeeze=False)
+    for ax, (profile, segments) in zip(axes[:, 0], runs.items(), strict=True):
+        for segment, s in segments.items():
+            ax.plot(s.t_s, s.rtt_s * 1e3, ".", ms=2, label=f"{segment} segment")
+        ax.set_title(f"link profile: {profile}")
+        ax.set_ylabel("round trip (ms)")
+        ax.grid(alpha=0.3)
+        ax.legend(loc="upper right", fontsize=8)
+    axes[-1, 0].set_xlabel("time (s)")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

@@ -1,0 +1,133 @@
+"""``teleop``: the project's command line (run graphs, the demo, benchmarks).
+
+    teleop run --graph NAME [--link PROFILE] [--duration S] [--record BAG]
+               [--set NODE.KEY=VALUE ...] [--robot R] [--scenario S] [--dry-run]
+    teleop demo [--link PROFILE ...] [--duration S]
+    teleop bench NAME [ARGS...]          # tablis_teleop.benchmarks.NAME
+    teleop graphs                        # list the graphs in config/graphs
+
+Exit codes: 0 ok, 1 a node failed / not ready, 2 bad configuration or usage.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import os
+import sys
+from pathlib import Path
+
+import yaml
+
+from tablis_teleop.core.errors import ConfigError, TeleopError
+
+
+def _add_run_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--graph", required=True, help="graph name (config/graphs/NAME.yaml) or path")
+    p.add_argument("--link", help="link profile for two-host graphs (config/netem/NAME.yaml)")
+    p.add_argument("--duration", type=float, dest="duration_s", help="stop after S seconds")
+    p.add_argument("--record", type=Path, help="record all topics to this new bag directory")
+    p.add_argument("--set", action="append", default=[], dest="sets", metavar="NODE.KEY=VALUE",
+                   help="override a node parameter (highest layer; repeatable)")  # fmt: skip
+    p.add_argument("--robot", help="robot parameter layer (config/params/robots/NAME.yaml)")
+    p.add_argument("--scenario", help="scenario parameter layer (config/scenarios/NAME.yaml)")
+    p.add_argument(
+        "--domain-id", type=int, help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID or per-pid)"
+    )
+    p.add_argument("--seed", type=int, default=0, help="seed of the link emulator")
+    p.add_argument("--readiness-timeout", type=float, default=30.0, dest="readiness_timeout_s")
+    p.add_argument("--dry-run", action="store_true", help="print the resolved plan, start nothing")
+
+
+def _options(args: argparse.Namespace):
+    from tablis_teleop.orchestrator.run import RunOptions
+
+    return RunOptions(
+        graph=args.graph, link=args.link, duration_s=args.duration_s, record=args.record,
+        sets=tuple(args.sets), robot=args.robot, scenario=args.scenario, domain_id=args.domain_id,
+        readiness_timeout_s=args.readiness_timeout_s, seed=args.seed,
+    )  # fmt: skip
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    """``teleop run``."""
+    from tablis_teleop.orchestrator.run import execute, make_plan
+
+    plan = make_plan(_options(args))
+    if args.dry_run:
+        print(yaml.safe_dump(plan.to_dict(), sort_keys=False), end="")
+        return 0
+    return execute(plan)
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    """``teleop demo``: the largest graph that exists, with its results table."""
+    from tablis_teleop.demo import run_demo
+
+    return run_demo(links=args.link or None, duration_s=args.duration_s, graph=args.graph)
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    """``teleop bench NAME ...``."""
+    try:
+        module = importlib.import_module(f"tablis_teleop.benchmarks.{args.name}")
+    except ModuleNotFoundError:
+        import pkgutil
+
+        import tablis_teleop.benchmarks as b
+
+        names = sorted(m.name for m in pkgutil.iter_modules(b.__path__))
+        print(f"teleop bench: unknown benchmark {args.name!r} (known: {', '.join(names)})",
+              file=sys.stderr)  # fmt: skip
+        return 2
+    return int(module.main(args.rest) or 0)
+
+
+def cmd_graphs(_args: argparse.Namespace) -> int:
+    """``teleop graphs``."""
+    from tablis_teleop.orchestrator.graph import available_graphs, load_graph
+
+    for name in available_graphs():
+        g = load_graph(name)
+        where = "two hosts" if g.multi_host else "one host"
+        print(f"{name:24s} {where:9s} {len(g.nodes):2d} nodes  {g.description}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argparse tree of ``teleop``."""
+    parser = argparse.ArgumentParser(prog="teleop", description=__doc__.split("\n\n")[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    run = sub.add_parser("run", help="run a graph")
+    _add_run_args(run)
+    run.set_defaults(func=cmd_run)
+    demo = sub.add_parser("demo", help="the main job: run the largest graph and print its results")
+    demo.add_argument("--link", action="append", help="link profile(s) (default: all three)")
+    demo.add_argument("--duration", type=float, default=None, dest="duration_s")
+    demo.add_argument("--graph", default=None, help="graph to run (default: the largest)")
+    demo.set_defaults(func=cmd_demo)
+    bench = sub.add_parser("bench", help="run a benchmark command")
+    bench.add_argument("name")
+    bench.add_argument("rest", nargs=argparse.REMAINDER)
+    bench.set_defaults(func=cmd_bench)
+    graphs = sub.add_parser("graphs", help="list graphs")
+    graphs.set_defaults(func=cmd_graphs)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of bringup_scripts/teleop."""
+    args = build_parser().parse_args(argv)
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    try:
+        return int(args.func(args) or 0)
+    except ConfigError as exc:
+        print(f"teleop: configuration error: {exc}", file=sys.stderr)
+        return 2
+    except TeleopError as exc:
+        print(f"teleop: error: {exc}", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

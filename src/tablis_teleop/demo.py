@@ -1,0 +1,70 @@
+"""``teleop demo``: the main job — today the delay-prober graph on two emulated hosts.
+
+Runs ``config/graphs/delay_probe.yaml`` once per link profile (nominal,
+loaded, interference by default), records each run, reads the bags back and
+prints the measured delay table next to the thesis' values, plus a
+delay-over-time figure like thesis Fig 5.4-5.6. As more of the system lands
+this becomes the bilateral two-host scenario (see README).
+"""
+
+from __future__ import annotations
+
+import os
+import time
+
+from tablis_teleop.analysis.delay import THESIS_REFERENCE, load_delay_samples, plot_delay_over_time
+from tablis_teleop.orchestrator.graph import REPO_ROOT
+from tablis_teleop.orchestrator.run import RunOptions, execute, make_plan
+
+DEFAULT_LINKS = ("nominal", "loaded", "interference")
+DEFAULT_GRAPH = "delay_probe"
+
+
+def run_demo(links: list[str] | None = None, duration_s: float | None = None,
+             graph: str | None = None) -> int:  # fmt: skip
+    """Run the demo (see module docstring); returns the exit code."""
+    if os.geteuid() != 0:
+        print("teleop demo: the two emulated hosts are network namespaces, which need root "
+              "(CAP_NET_ADMIN). Run as root, or try the one-host graph: "
+              "./bringup_scripts/teleop run --graph delay_probe_local --duration 10")  # fmt: skip
+        return 2
+    links = list(links or DEFAULT_LINKS)
+    duration_s = 12.0 if duration_s is None else duration_s
+    out_dir = REPO_ROOT / "runs" / f"demo-{time.strftime('%Y%m%d-%H%M%S')}"
+    results = {}
+    for link in links:
+        print(
+            f"\n=== {graph or DEFAULT_GRAPH} under link profile {link!r} for {duration_s:g} s ==="
+        )
+        bag = out_dir / f"bag-{link}"
+        plan = make_plan(RunOptions(graph=graph or DEFAULT_GRAPH, link=link, duration_s=duration_s,
+                                    record=bag, run_dir=out_dir / f"run-{link}"))  # fmt: skip
+        code = execute(plan)
+        if code != 0:
+            print(
+                f"teleop demo: the run under {link!r} failed (exit {code}); logs in {plan.run_dir}"
+            )
+            return code
+        results[link] = load_delay_samples(bag)
+    figure = plot_delay_over_time(results, out_dir / "delay_over_time.png")
+    print(format_table(results))
+    print(f"\nfigure: {figure}\nbags and logs: {out_dir}")
+    return 0
+
+
+def format_table(results: dict) -> str:
+    """The delay table printed by the demo."""
+    header = (f"{'profile':13s} {'segment':8s} {'probes':>7s} {'mean ms':>8s} {'p50 ms':>8s} "
+              f"{'p99 ms':>8s} {'max ms':>8s} {'loss %':>7s}  thesis")  # fmt: skip
+    lines = ["", "Round-trip delay per segment (boundary -> control process -> boundary)",
+             header, "-" * len(header)]  # fmt: skip
+    for profile, segments in results.items():
+        for segment, samples in segments.items():
+            s = samples.summary()
+            ref = THESIS_REFERENCE.get((profile, segment), "")
+            lines.append(
+                f"{profile:13s} {segment:8s} {s['count']:7d} {s['mean_ms']:8.2f} "
+                f"{s['p50_ms']:8.2f} "
+                f"{s['p99_ms']:8.2f} {s['max_ms']:8.2f} {100 * s['loss']:7.2f}  {ref}"
+            )
+    return "\n".join(lines)

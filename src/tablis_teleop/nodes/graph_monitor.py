@@ -1,0 +1,141 @@
+"""graph_monitor: readiness reports for the orchestrator, and the bag recorder.
+
+One runs on every host of a graph. Every ``report_period_s`` it lists the
+nodes and topics it can discover and prints one JSON line on stdout when that
+changes (``{"monitor": {"nodes": [...], "outputs_seen": [...]}}``), which the
+orchestrator reads to decide when the graph is ready. With ``bag_path`` set
+it subscribes (serialized, best effort) to every topic that a node of
+``record_nodes`` publishes (all topics when empty) and writes a rosbag2 MCAP
+bag; ``recording_stats.json`` beside it has per-topic received and
+DDS-reported lost counts.
+
+Parameters: expected_outputs (topics whose first message is reported),
+bag_path, record_nodes, report_period_s. Wall clock only.
+
+Failure behaviour: a topic of an unknown message type is skipped and listed
+in the stats; the bag is closed on SIGINT/SIGTERM (a SIGKILL leaves an MCAP
+without its summary, which readers can still scan).
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+import sys
+from dataclasses import dataclass
+
+from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from tablis_teleop.core.config import param
+from tablis_teleop.nodes.base import run_node, wall_ns
+from tablis_teleop.nodes.params import declare_params
+from tablis_teleop.orchestrator.recorder import BagRecorder
+
+_RECORD_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=200, reliability=ReliabilityPolicy.BEST_EFFORT
+)
+_NEVER_RECORDED = ("/parameter_events",)
+
+
+@dataclass(frozen=True)
+class GraphMonitorConfig:
+    """Parameters of graph_monitor."""
+
+    expected_outputs: tuple[str, ...] = param((), "topics whose first message is reported")
+    bag_path: str = param("", "rosbag2 directory to write; empty: do not record")
+    record_nodes: tuple[str, ...] = param((), "record only topics published by these nodes")
+    report_period_s: float = param(0.25, "discovery poll period (s)", lo=0.05, hi=10.0)
+
+
+CONFIG = GraphMonitorConfig
+
+
+def _msg_class(type_name: str) -> type | None:
+    package, _, name = type_name.partition("/msg/")
+    try:
+        return getattr(importlib.import_module(f"{package}.msg"), name)
+    except (ImportError, AttributeError):
+        return None
+
+
+class GraphMonitor(Node):
+    """See module docstring."""
+
+    def __init__(self, **kwargs: object) -> None:
+        super().__init__("graph_monitor", **kwargs)
+        self.config = declare_params(self, GraphMonitorConfig).config
+        self.recorder = BagRecorder(self.config.bag_path) if self.config.bag_path else None
+        self._subs: dict[str, object] = {}
+        self._outputs_seen: set[str] = set()
+        self._last_report = ""
+        self._timer = self.create_timer(self.config.report_period_s, self._poll)
+
+    def _wanted(self, topic: str) -> bool:
+        if topic in _NEVER_RECORDED:
+            return False
+        if not self.config.record_nodes:
+            return True
+        publishers = self.get_publishers_info_by_topic(topic)
+        fqns = {f"{p.node_namespace.rstrip('/')}/{p.node_name}" for p in publishers}
+        return bool(fqns & set(self.config.record_nodes))
+
+    def _subscribe(self, topic: str, type_name: str) -> None:
+        cls = _msg_class(type_name)
+        if cls is None:
+            return
+        record = self.recorder is not None and self._wanted(topic)
+        if record and not self.recorder.add_topic(topic, type_name):
+            record = False
+        if not record and topic not in self.config.expected_outputs:
+            return
+        events = SubscriptionEventCallbacks(
+            message_lost=(
+                lambda info, t=topic: self.recorder.count_lost(t, info.total_count_change)
+            )
+            if record else None
+        )  # fmt: skip
+        self._subs[topic] = self.create_subscription(
+            cls, topic, lambda data, t=topic, r=record: self._on_message(t, data, r),
+            _RECORD_QOS, raw=True, event_callbacks=events,
+        )  # fmt: skip
+
+    def _on_message(self, topic: str, data: bytes, record: bool) -> None:
+        if record:
+            self.recorder.write(topic, wall_ns(), data)
+        if topic in self.config.expected_outputs and topic not in self._outputs_seen:
+            self._outputs_seen.add(topic)
+            self._report()
+
+    def _poll(self) -> None:
+        for topic, types in self.get_topic_names_and_types():
+            if topic not in self._subs and types:
+                self._subscribe(topic, types[0])
+        self._report()
+
+    def _report(self) -> None:
+        nodes = sorted(
+            f"{ns.rstrip('/')}/{name}" for name, ns in self.get_node_names_and_namespaces()
+        )
+        report = json.dumps(
+            {"monitor": {"nodes": nodes, "outputs_seen": sorted(self._outputs_seen)}}
+        )
+        if report != self._last_report:
+            self._last_report = report
+            print(report, file=sys.stdout, flush=True)
+
+    def destroy_node(self) -> None:
+        """Close the bag before the node goes."""
+        if self.recorder is not None:
+            self.recorder.close()
+        super().destroy_node()
+
+
+def main(args: list[str] | None = None) -> int:
+    """Process entry point."""
+    return run_node(GraphMonitor, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,379 @@
+"""Plan and run a graph: hosts, link, node processes, readiness, recording, stop.
+
+``make_plan`` loads and validates everything (graph, parameters of every
+node, link profile) and changes nothing on the machine; ``--dry-run`` prints
+it. ``execute`` then creates the emulated hosts (two-host graphs), starts one
+``graph_monitor`` per host, starts the nodes in file order (each waits until
+the previous one is discoverable), waits until every declared output has
+published, runs for the duration (or until Ctrl-C / a node fails), and stops
+the whole tree. Exit code: 0 when no node failed, 1 when one did (or the graph
+never became ready), 2 for a configuration error found before starting.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from tablis_teleop.core.errors import ConfigError, TeleopError
+from tablis_teleop.core.network.profiles import LinkProfile, load_profile
+from tablis_teleop.orchestrator.graph import (
+    CONFIG_DIR,
+    LOCAL_HOST,
+    REPO_ROOT,
+    Graph,
+    RestartPolicy,
+    load_graph,
+)
+from tablis_teleop.orchestrator.params import (
+    check_sets_target_nodes,
+    nest_for_yaml,
+    resolve_params,
+    write_params_file,
+)
+from tablis_teleop.orchestrator.supervisor import LogSink, ManagedProcess, stop_all
+
+MONITOR_MODULE = "tablis_teleop.nodes.graph_monitor"
+# Environment variables that could widen discovery or change the middleware.
+_SCRUBBED_ENV = ("ROS_STATIC_PEERS", "ROS_LOCALHOST_ONLY", "RMW_IMPLEMENTATION",
+                 "FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE",
+                 "ROS_DISCOVERY_SERVER")  # fmt: skip
+
+
+@dataclass(frozen=True)
+class RunOptions:
+    """What the user asked for on the command line."""
+
+    graph: str
+    link: str | None = None
+    duration_s: float | None = None
+    record: Path | None = None
+    sets: tuple[str, ...] = ()
+    robot: str | None = None
+    scenario: str | None = None
+    domain_id: int | None = None
+    readiness_timeout_s: float = 30.0
+    seed: int = 0
+    run_dir: Path | None = None
+
+
+@dataclass
+class ProcessPlan:
+    """One process to start."""
+
+    name: str
+    host: str
+    module: str
+    fqn: str
+    params: dict[str, Any]
+    remaps: dict[str, str]
+    env: dict[str, str]
+    restart: RestartPolicy
+    outputs: tuple[str, ...] = ()
+    namespace: str = ""
+
+
+@dataclass
+class Plan:
+    """Everything ``execute`` will do, fully resolved."""
+
+    graph: Graph
+    options: RunOptions
+    run_dir: Path
+    domain_id: int
+    profile: LinkProfile | None
+    profile_path: Path | None
+    monitors: list[ProcessPlan] = field(default_factory=list)
+    nodes: list[ProcessPlan] = field(default_factory=list)
+
+    @property
+    def duration_s(self) -> float:
+        """Run length (0: until Ctrl-C)."""
+        return (
+            self.options.duration_s
+            if self.options.duration_s is not None
+            else self.graph.duration_s
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        """The plan as plain data (printed by --dry-run, saved beside bags)."""
+        hosts = {h.name: {"address": h.address} for h in self.graph.hosts} or {
+            LOCAL_HOST: {"network": "host loopback (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST)"}
+        }
+        link = None
+        if self.profile is not None:
+            link = {"profile": self.profile.name, "file": str(self.profile_path),
+                    "parameters": yaml.safe_load(self.profile_path.read_text())}  # fmt: skip
+        return {
+            "graph": self.graph.name, "graph_file": str(self.graph.path),
+            "clock": self.graph.clock, "duration_s": self.duration_s,
+            "domain_id": self.domain_id, "run_dir": str(self.run_dir),
+            "record": str(self.options.record) if self.options.record else None,
+            "robot": self.options.robot, "scenario": self.options.scenario,
+            "hosts": hosts, "link": link,
+            "processes": [
+                {"name": p.name, "host": p.host, "module": p.module, "node": p.fqn,
+                 "env": {k: v for k, v in sorted(p.env.items()) if k in _plan_env_keys(p)},
+                 "remaps": p.remaps, "restart": vars(p.restart) | {}, "outputs": list(p.outputs),
+                 "params": nest_for_yaml(p.params)}
+                for p in [*self.monitors, *self.nodes]
+            ],
+        }  # fmt: skip
+
+
+def _plan_env_keys(p: ProcessPlan) -> set[str]:
+    return {k for k in p.env if k.startswith(("ROS_", "FASTDDS_", "RMW_", "RCUTILS_"))} | set(
+        p.env.get("_GRAPH_ENV_KEYS", "").split(",")
+    )
+
+
+def _default_domain_id() -> int:
+    env = os.environ.get("ROS_DOMAIN_ID")
+    if env is not None and env.isdigit():
+        return int(env)
+    return 1 + os.getpid() % 100
+
+
+def _profile_path(name: str) -> Path:
+    if name.endswith((".yaml", ".yml")) or "/" in name:
+        return Path(name)
+    return CONFIG_DIR / "netem" / f"{name}.yaml"
+
+
+def _base_env(graph: Graph, domain_id: int, run_dir: Path) -> dict[str, str]:
+    env = {k: v for k, v in os.environ.items() if k not in _SCRUBBED_ENV}
+    env.update({
+        "ROS_DOMAIN_ID": str(domain_id),
+        "PYTHONUNBUFFERED": "1",
+        "RCUTILS_COLORIZED_OUTPUT": "0",
+        "RCUTILS_CONSOLE_OUTPUT_FORMAT": "[{severity}] {message}",
+        "ROS_LOG_DIR": str(run_dir / "ros_logs"),
+    })  # fmt: skip
+    if graph.multi_host:
+        # Inside the namespaces discovery must cross the emulated link, and
+        # shared memory must not: it would bypass the link between "hosts".
+        env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SUBNET"
+        env["FASTDDS_BUILTIN_TRANSPORTS"] = "UDPv4"
+    else:
+        env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    return env
+
+
+def make_plan(options: RunOptions) -> Plan:
+    """Load and validate everything; raises ConfigError naming file, key and value."""
+    graph = load_graph(options.graph)
+    check_sets_target_nodes(graph, options.sets)
+    if options.link is not None and not graph.multi_host:
+        raise ConfigError("command line", "--link", options.link,
+                          f"graph {graph.name!r} runs on one host; a link needs two")  # fmt: skip
+    if options.duration_s is not None and options.duration_s < 0:
+        raise ConfigError("command line", "--duration", options.duration_s, "must be >= 0")
+    profile_name = options.link or graph.link_profile
+    profile, profile_path = None, None
+    if graph.multi_host:
+        profile_path = _profile_path(profile_name or "ideal")
+        profile = load_profile(profile_path)
+    domain_id = options.domain_id if options.domain_id is not None else _default_domain_id()
+    if not 0 <= domain_id <= 101:
+        raise ConfigError("command line", "--domain-id", domain_id, "must be within 0..101")
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    run_dir = options.run_dir or REPO_ROOT / "runs" / f"{stamp}-{graph.name}-{os.getpid()}"
+    base_env = _base_env(graph, domain_id, run_dir)
+    plan = Plan(graph, options, run_dir, domain_id, profile, profile_path)
+    for node in graph.nodes:
+        params = resolve_params(graph, node, options.robot, options.scenario, options.sets)
+        env = dict(base_env) | dict(node.env)
+        env["_GRAPH_ENV_KEYS"] = ",".join(node.env)
+        plan.nodes.append(ProcessPlan(
+            node.name, node.host, node.executable, node.fqn, params, dict(node.remaps), env,
+            node.restart, node.outputs, node.namespace,
+        ))  # fmt: skip
+    for host in graph.host_names():
+        on_host = [n for n in graph.nodes if n.host == host]
+        monitor_params: dict[str, Any] = {
+            "expected_outputs": sorted({t for n in on_host for t in n.outputs}),
+        }
+        if options.record is not None:
+            monitor_params["bag_path"] = str(options.record / host)
+            if graph.multi_host:
+                monitor_params["record_nodes"] = [n.fqn for n in on_host]
+        name = f"graph_monitor_{host}"
+        plan.monitors.append(ProcessPlan(
+            name, host, MONITOR_MODULE, f"/{name}", monitor_params, {}, dict(base_env),
+            RestartPolicy("never"),
+        ))  # fmt: skip
+    return plan
+
+
+def _argv(p: ProcessPlan, params_file: Path, prefix: list[str]) -> list[str]:
+    argv = [*prefix, sys.executable, "-m", p.module, "--ros-args", "-r", f"__node:={p.name}"]
+    if p.namespace:
+        argv += ["-r", f"__ns:=/{p.namespace.strip('/')}"]
+    for src, dst in p.remaps.items():
+        argv += ["-r", f"{src}:={dst}"]
+    return [*argv, "--params-file", str(params_file)]
+
+
+class _Readiness:
+    """What the per-host monitors have reported."""
+
+    def __init__(self) -> None:
+        self.nodes: dict[str, set[str]] = {}
+        self.outputs: dict[str, set[str]] = {}
+
+    def on_line(self, monitor_name: str, text: str) -> bool:
+        if not text.startswith('{"monitor"'):
+            return False
+        try:
+            report = json.loads(text)["monitor"]
+        except (ValueError, KeyError):
+            return False
+        host = monitor_name.removeprefix("graph_monitor_")
+        self.nodes[host] = set(report["nodes"])
+        self.outputs[host] = set(report["outputs_seen"])
+        return True
+
+
+class _Stop(Exception):
+    pass
+
+
+def execute(plan: Plan, stream: Any = None) -> int:
+    """Run ``plan`` (see module docstring); returns the exit code."""
+    sink = LogSink(plan.run_dir / "logs", stream)
+    plan.run_dir.mkdir(parents=True, exist_ok=True)
+    (plan.run_dir / "plan.yaml").write_text(yaml.safe_dump(plan.to_dict(), sort_keys=False))
+    if plan.options.record is not None:
+        if plan.options.record.exists():
+            sink.info(f"error: {plan.options.record} already exists; choose a new bag path")
+            return 2
+        plan.options.record.mkdir(parents=True)
+        shutil.copy(plan.run_dir / "plan.yaml", plan.options.record / "run.yaml")
+    stop_requested: list[str] = []
+
+    def on_signal(signum: int, _frame: object) -> None:
+        stop_requested.append(signal.Signals(signum).name)
+
+    old_handlers = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        if plan.graph.multi_host:
+            from tablis_teleop.orchestrator.netns import EmulatedHosts, cleanup_stale
+
+            for name in cleanup_stale():
+                sink.info(f"removed namespace {name} left by a run that died")
+            hosts = {h.name: h.address for h in plan.graph.hosts}
+            run_id = f"{os.getpid() % 100000}"
+            with EmulatedHosts(run_id, hosts, plan.profile, plan.options.seed) as net:
+                sink.info("hosts up: " + ", ".join(
+                    f"{h} ({net.netns_name(h)}, {net.address(h)})" for h in hosts)
+                    + f"; link profile {plan.profile.name!r}")  # fmt: skip
+                code = _run_processes(plan, sink, {h: net.exec_prefix(h) for h in hosts},
+                                      stop_requested)  # fmt: skip
+                stats = net.link_stats()
+                (plan.run_dir / "link_stats.json").write_text(json.dumps(stats, indent=2))
+                if plan.options.record is not None:
+                    shutil.copy(plan.run_dir / "link_stats.json", plan.options.record)
+            return code
+        return _run_processes(plan, sink, {LOCAL_HOST: []}, stop_requested)
+    except TeleopError as exc:
+        sink.info(f"error: {exc}")
+        return 1
+    finally:
+        for s, handler in old_handlers.items():
+            signal.signal(s, handler)
+
+
+def _wait(what: str, predicate: Any, processes: list[ManagedProcess], timeout_s: float,
+          stop_requested: list[str]) -> None:  # fmt: skip
+    deadline = time.monotonic() + timeout_s
+    while not predicate():
+        if stop_requested:
+            raise _Stop(stop_requested[0])
+        for p in processes:
+            p.poll(time.monotonic())
+            if p.failed:
+                raise TeleopError(f"{p.name} failed while waiting for {what}")
+        if time.monotonic() > deadline:
+            raise TeleopError(f"timed out after {timeout_s:g} s waiting for {what}")
+        time.sleep(0.05)
+
+
+def _run_processes(plan: Plan, sink: LogSink, prefixes: dict[str, list[str]],
+                   stop_requested: list[str]) -> int:  # fmt: skip
+    readiness = _Readiness()
+    started: list[ManagedProcess] = []
+    timeout_s = plan.options.readiness_timeout_s
+    all_plans = [*plan.monitors, *plan.nodes]
+    for p in all_plans:
+        sink.register(p.name)
+    t0 = time.monotonic()
+    code = 0
+    try:
+        for index, p in enumerate(all_plans):
+            params_file = plan.run_dir / "params" / f"{p.name}.yaml"
+            write_params_file(params_file, p.params)
+            proc = ManagedProcess(
+                p.name, _argv(p, params_file, prefixes[p.host]),
+                {k: v for k, v in p.env.items() if k != "_GRAPH_ENV_KEYS"}, p.restart, sink, index,
+                on_line=readiness.on_line if p.module == MONITOR_MODULE else None,
+            )  # fmt: skip
+            proc.start()
+            started.append(proc)
+            if p.module == MONITOR_MODULE:
+                _wait(f"{p.name} to report", lambda h=p.host: h in readiness.nodes, started,
+                      timeout_s, stop_requested)  # fmt: skip
+            else:
+                _wait(f"node {p.fqn} to be discoverable on host {p.host}",
+                      lambda p=p: p.fqn in readiness.nodes.get(p.host, set()), started,
+                      timeout_s, stop_requested)  # fmt: skip
+        for p in plan.nodes:
+            for topic in p.outputs:
+                _wait(f"output {topic} of {p.name}",
+                      lambda p=p, t=topic: t in readiness.outputs.get(p.host, set()), started,
+                      timeout_s, stop_requested)  # fmt: skip
+        sink.info(f"graph {plan.graph.name!r} ready in {time.monotonic() - t0:.1f} s "
+                  f"({len(plan.nodes)} nodes, domain {plan.domain_id})")  # fmt: skip
+        t_ready = time.monotonic()
+        while True:
+            if stop_requested:
+                raise _Stop(stop_requested[0])
+            now = time.monotonic()
+            for proc in started:
+                proc.poll(now)
+            failed = [proc.name for proc in started if proc.failed]
+            if failed:
+                sink.info(f"stopping: {', '.join(failed)} failed")
+                code = 1
+                break
+            nodes = [proc for proc in started if proc.name in {n.name for n in plan.nodes}]
+            if nodes and all(proc.finished for proc in nodes):
+                sink.info("all nodes finished")
+                break
+            if plan.duration_s and now - t_ready >= plan.duration_s:
+                sink.info(f"duration {plan.duration_s:g} s reached")
+                break
+            time.sleep(0.05)
+    except _Stop as stop:
+        sink.info(f"{stop} received: stopping")
+    except TeleopError as exc:
+        sink.info(f"error: {exc}")
+        code = 1
+    finally:
+        # Nodes first (newest first), monitors last so the bags see everything.
+        node_procs = [p for p in started if p.name not in {m.name for m in plan.monitors}]
+        monitor_procs = [p for p in started if p.name in {m.name for m in plan.monitors}]
+        stop_all(list(reversed(node_procs)), sink)
+        time.sleep(0.2)
+        stop_all(monitor_procs, sink)
+    if any(p.failed for p in started):
+        code = 1
+    return code

@@ -1,0 +1,83 @@
+"""Helpers for system tests: run ``bringup_scripts/teleop`` as a real subprocess."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+TELEOP = REPO / "bringup_scripts" / "teleop"
+FIXTURES = Path(__file__).parent / "fixtures"
+
+
+def teleop_env(**extra: str) -> dict[str, str]:
+    """Environment of a teleop subprocess: loopback DDS, this test process' domain."""
+    env = dict(os.environ)
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(FIXTURES), env.get("PYTHONPATH")]))
+    env["NO_COLOR"] = "1"
+    env.update(extra)
+    return env
+
+
+def run_teleop(*args: str, timeout_s: float = 120.0, **env: str) -> subprocess.CompletedProcess:
+    """Run teleop to completion, capturing its output."""
+    return subprocess.run(
+        [str(TELEOP), *args], env=teleop_env(**env), capture_output=True, text=True,
+        timeout=timeout_s, stdin=subprocess.DEVNULL,
+    )  # fmt: skip
+
+
+def processes_matching(text: str) -> list[str]:
+    """Command lines of live processes containing ``text`` (our own run dirs are unique)."""
+    out = []
+    for proc in Path("/proc").iterdir():
+        if not proc.name.isdigit():
+            continue
+        try:
+            cmdline = (proc / "cmdline").read_bytes().replace(b"\0", b" ").decode()
+        except OSError:
+            continue
+        if text in cmdline and str(os.getpid()) != proc.name:
+            out.append(cmdline)
+    return out
+
+
+class OutputReader:
+    """Collects a subprocess' stdout lines in a background thread."""
+
+    def __init__(self, proc: subprocess.Popen) -> None:
+        self.proc = proc
+        self.lines: list[str] = []
+        self._thread = threading.Thread(target=self._read, daemon=True)
+        self._thread.start()
+
+    def _read(self) -> None:
+        assert self.proc.stdout is not None
+        for line in self.proc.stdout:
+            self.lines.append(line.rstrip("\n"))
+
+    def wait_for(self, needle: str, timeout_s: float) -> None:
+        """Block until a line contains ``needle``; fail with the output so far."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            if any(needle in line for line in list(self.lines)):
+                return
+            if self.proc.poll() is not None and not self._thread.is_alive():
+                break
+            time.sleep(0.05)
+        raise AssertionError(f"{needle!r} not seen within {timeout_s} s; output:\n" + self.text())
+
+    def text(self) -> str:
+        """Everything read so far."""
+        return "\n".join(self.lines)
+
+
+requires_root = pytest.mark.skipif(
+    os.geteuid() != 0, reason="needs root (CAP_NET_ADMIN) for network namespaces"
+)
