@@ -9,10 +9,10 @@ import textwrap
 import pytest
 from conftest import (
     TELEOP,
+    OutputReader,
     processes_matching,
     run_teleop,
     teleop_env,
-    OutputReader,
 )
 
 from tablis_teleop.analysis.delay import load_delay_samples
@@ -22,7 +22,9 @@ pytestmark = pytest.mark.slow
 
 def test_local_graph_runs_records_and_leaves_nothing_behind(tmp_path):
     bag = tmp_path / "bag"
-    result = run_teleop("run", "--graph", "delay_probe_local", "--duration", "3", "--record", str(bag))
+    result = run_teleop(
+        "run", "--graph", "delay_probe_local", "--duration", "3", "--record", str(bag)
+    )
     assert result.returncode == 0, result.stdout + result.stderr
     assert "graph 'delay_probe_local' ready" in result.stdout
     assert "[boundary_prober]" in result.stdout  # prefixed logs
@@ -59,14 +61,16 @@ def test_sigint_stops_the_whole_tree_and_closes_the_bag(tmp_path):
 
 def _flaky_graph(tmp_path, fail_times: int, max_restarts: int):
     path = tmp_path / "flaky.yaml"
-    path.write_text(textwrap.dedent(f"""\
+    path.write_text(
+        textwrap.dedent(f"""\
         name: flaky
         nodes:
           - name: flaky
             executable: flaky_node
             params: {{fail_after_s: 0.3, fail_times: {fail_times}, counter_file: {tmp_path}/count}}
             restart: {{policy: on-failure, max_restarts: {max_restarts}, backoff_s: 0.1}}
-    """))
+    """)
+    )
     return path
 
 
