@@ -13,11 +13,35 @@ import os
 import time
 
 from tablis_teleop.analysis.delay import THESIS_REFERENCE, load_delay_samples, plot_delay_over_time
-from tablis_teleop.orchestrator.graph import REPO_ROOT
+from tablis_teleop.core.network.profiles import LinkModel, load_profile
+from tablis_teleop.orchestrator.graph import CONFIG_DIR, REPO_ROOT
 from tablis_teleop.orchestrator.run import RunOptions, execute, make_plan
 
 DEFAULT_LINKS = ("nominal", "loaded", "interference")
 DEFAULT_GRAPH = "delay_probe"
+
+
+def seed_with_stall(profile_name: str, begin_s: float, end_s: float, min_ms: float = 100.0) -> int:
+    """Smallest link seed whose profile schedules a stall >= ``min_ms`` in [begin_s, end_s).
+
+    Interference stalls are rare (thesis: sporadic), so a short run sees one
+    only if the seeded schedule puts it there; times are seconds since the
+    link emulator started. Seed 0 when the profile has no stalls.
+    """
+    profile = load_profile(CONFIG_DIR / "netem" / f"{profile_name}.yaml")
+    if not profile.spikes.active:
+        return 0
+    for seed in range(10_000):
+        stalls = LinkModel(profile, seed).stalls_between(begin_s, end_s)
+        if any((b - a) * 1e3 >= min_ms for a, b in stalls):
+            return seed
+    return 0
+
+
+def scheduled_stalls(profile_name: str, seed: int, end_s: float) -> list[tuple[float, float]]:
+    """(start s, length ms) of the stalls the emulator will inject in [0, end_s)."""
+    profile = load_profile(CONFIG_DIR / "netem" / f"{profile_name}.yaml")
+    return [(a, (b - a) * 1e3) for a, b in LinkModel(profile, seed).stalls_between(0.0, end_s)]
 
 
 def run_demo(links: list[str] | None = None, duration_s: float | None = None,
@@ -29,7 +53,7 @@ def run_demo(links: list[str] | None = None, duration_s: float | None = None,
               "./bringup_scripts/teleop run --graph delay_probe_local --duration 10")  # fmt: skip
         return 2
     links = list(links or DEFAULT_LINKS)
-    duration_s = 12.0 if duration_s is None else duration_s
+    duration_s = 15.0 if duration_s is None else duration_s
     out_dir = REPO_ROOT / "runs" / f"demo-{time.strftime('%Y%m%d-%H%M%S')}"
     results = {}
     for link in links:
@@ -37,8 +61,14 @@ def run_demo(links: list[str] | None = None, duration_s: float | None = None,
             f"\n=== {graph or DEFAULT_GRAPH} under link profile {link!r} for {duration_s:g} s ==="
         )
         bag = out_dir / f"bag-{link}"
+        # Hosts are ready ~4-8 s after the emulator starts: put a stall in the run.
+        seed = seed_with_stall(link, 10.0, 6.0 + duration_s)
+        stalls = scheduled_stalls(link, seed, 10.0 + duration_s)
+        if stalls:
+            print(f"link seed {seed}: the emulator injects stalls at "
+                  + ", ".join(f"{t:.1f} s ({ms:.0f} ms)" for t, ms in stalls))  # fmt: skip
         plan = make_plan(RunOptions(graph=graph or DEFAULT_GRAPH, link=link, duration_s=duration_s,
-                                    record=bag, run_dir=out_dir / f"run-{link}"))  # fmt: skip
+                                    record=bag, run_dir=out_dir / f"run-{link}", seed=seed))  # fmt: skip
         code = execute(plan)
         if code != 0:
             print(

@@ -1,8 +1,8 @@
 from rclpy.parameter import Parameter
 from tablis_interfaces.msg import DelayProbe, DelayStatistics
 
-from tablis_teleop.nodes.base import STREAM_QOS
 from tablis_teleop.nodes.delay_prober import COMPLETED_TOPIC, STATISTICS_TOPIC, DelayProber
+from tablis_teleop.nodes.probe_reflector import PROBE_QOS as STREAM_QOS
 
 
 def _params(**values):

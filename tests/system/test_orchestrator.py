@@ -7,7 +7,7 @@ import subprocess
 import textwrap
 
 import pytest
-from conftest import (
+from system_helpers import (
     TELEOP,
     OutputReader,
     processes_matching,

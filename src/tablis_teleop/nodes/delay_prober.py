@@ -35,9 +35,9 @@ from tablis_interfaces.msg import DelayStatistics as DelayStatisticsMsg
 from tablis_teleop.conversions import to_msg
 from tablis_teleop.core.config import param, require
 from tablis_teleop.core.network.delay_stats import DelayWindow, DelayWindowConfig
-from tablis_teleop.nodes.base import RELIABLE_QOS, STREAM_QOS, run_node, wall_ns
+from tablis_teleop.nodes.base import RELIABLE_QOS, run_node, wall_ns
 from tablis_teleop.nodes.params import declare_params
-from tablis_teleop.nodes.probe_reflector import ProbeReflector, probe_topics
+from tablis_teleop.nodes.probe_reflector import PROBE_QOS, ProbeReflector, probe_topics
 
 STATISTICS_TOPIC = "/delay/statistics"
 COMPLETED_TOPIC = "/delay/completed"
@@ -81,13 +81,13 @@ class DelayProber(Node):
         for segment in config.segments:
             out_topic, back_topic = probe_topics(segment)
             self.windows[segment] = DelayWindow(segment, window_config)
-            self._out[segment] = self.create_publisher(DelayProbe, out_topic, STREAM_QOS)
+            self._out[segment] = self.create_publisher(DelayProbe, out_topic, PROBE_QOS)
             self._subs.append(self.create_subscription(
-                DelayProbe, back_topic, lambda m, s=segment: self._on_echo(s, m), STREAM_QOS
+                DelayProbe, back_topic, lambda m, s=segment: self._on_echo(s, m), PROBE_QOS
             ))  # fmt: skip
         self._seq = 0
         self._stats_pub = self.create_publisher(DelayStatisticsMsg, STATISTICS_TOPIC, RELIABLE_QOS)
-        self._completed_pub = self.create_publisher(DelayProbe, COMPLETED_TOPIC, STREAM_QOS)
+        self._completed_pub = self.create_publisher(DelayProbe, COMPLETED_TOPIC, PROBE_QOS)
         # Wall-clock timers: probes measure real delay even when the graph runs on sim time.
         self._probe_timer = self.create_timer(1.0 / config.probe_rate_hz, self._send_probes)
         self._stats_timer = self.create_timer(config.stats_period_s, self._publish_stats)

@@ -10,9 +10,17 @@ soon as the node's executor gets to them, like the thesis' reflecting RTC.
 from __future__ import annotations
 
 from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from tablis_interfaces.msg import DelayProbe
 
-from tablis_teleop.nodes.base import STREAM_QOS, wall_ns
+from tablis_teleop.nodes.base import wall_ns
+
+# Best effort like the thesis' UDP link, but a deep history: after a link
+# stall the delayed probes arrive in one burst, and every one of them must be
+# timed (a shallow KEEP_LAST would silently drop the oldest, most delayed).
+PROBE_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=200, reliability=ReliabilityPolicy.BEST_EFFORT
+)
 
 
 def probe_topics(segment: str) -> tuple[str, str]:
@@ -26,8 +34,8 @@ class ProbeReflector:
     def __init__(self, node: Node, segment: str) -> None:
         out_topic, back_topic = probe_topics(segment)
         self._name = node.get_fully_qualified_name()
-        self._pub = node.create_publisher(DelayProbe, back_topic, STREAM_QOS)
-        self._sub = node.create_subscription(DelayProbe, out_topic, self._on_probe, STREAM_QOS)
+        self._pub = node.create_publisher(DelayProbe, back_topic, PROBE_QOS)
+        self._sub = node.create_subscription(DelayProbe, out_topic, self._on_probe, PROBE_QOS)
         self.reflected = 0
 
     def _on_probe(self, probe: DelayProbe) -> None:

@@ -1,0 +1,63 @@
+"""The delay-prober graph on two emulated hosts: each link profile shows in the statistics."""
+
+from __future__ import annotations
+
+import subprocess
+
+import numpy as np
+import pytest
+from system_helpers import requires_root, run_teleop
+
+from tablis_teleop.analysis.delay import load_delay_samples
+from tablis_teleop.demo import scheduled_stalls, seed_with_stall
+
+pytestmark = [pytest.mark.slow, pytest.mark.netns, requires_root]
+
+
+def _run(tmp_path, link: str, duration_s: float, seed: int = 0):
+    bag = tmp_path / f"bag-{link}"
+    result = run_teleop("run", "--graph", "delay_probe", "--link", link, "--duration",
+                        str(duration_s), "--record", str(bag), "--seed", str(seed), timeout_s=180)  # fmt: skip
+    assert result.returncode == 0, result.stdout[-4000:] + result.stderr
+    namespaces = subprocess.run(["ip", "netns", "list"], capture_output=True, text=True).stdout
+    pid_tag = [line for line in result.stdout.splitlines() if "hosts up:" in line]
+    assert pid_tag, result.stdout
+    ns = pid_tag[0].split("(")[1].split(",")[0]  # e.g. tt1234-master
+    assert ns not in namespaces, "namespaces must be removed on exit"
+    return load_delay_samples(bag), bag
+
+
+def test_nominal_link_adds_about_a_ping_and_no_spikes(tmp_path):
+    samples, bag = _run(tmp_path, "nominal", 5)
+    master, slave = samples["master"].summary(), samples["slave"].summary()
+    assert master["count"] > 300 and slave["count"] > 300
+    # The slave segment crosses the link twice (profile: 1 ms each way).
+    assert 1.0 < slave["mean_ms"] - master["mean_ms"] < 6.0
+    assert slave["max_ms"] < 100.0  # no interference-sized spike
+    assert slave["loss"] < 0.05
+    assert (bag / "link_stats.json").is_file()
+    assert (bag / "master" / "metadata.yaml").is_file() and (
+        bag / "slave" / "metadata.yaml"
+    ).is_file()
+
+
+def test_loaded_link_raises_slave_delay_only_while_loaded(tmp_path):
+    samples, _ = _run(tmp_path, "loaded", 10)
+    slave, master = samples["slave"], samples["master"]
+    # Load runs 5-15 s after the emulator starts (+8 ms master->slave).
+    assert slave.summary()["p99_ms"] > master.summary()["p99_ms"] + 5.0
+    rtt = slave.rtt_s * 1e3
+    assert np.percentile(rtt, 90) - np.percentile(rtt, 10) > 4.0  # on and off phases both seen
+    assert master.summary()["p99_ms"] < 30.0  # the master segment does not cross the link
+
+
+def test_interference_shows_stalls_of_100_ms(tmp_path):
+    seed = seed_with_stall("interference", 10.0, 18.0)
+    stalls = scheduled_stalls("interference", seed, 18.0)
+    longest_ms = max(ms for t, ms in stalls if 10.0 <= t < 18.0)
+    assert longest_ms >= 100.0
+    samples, _ = _run(tmp_path, "interference", 14, seed=seed)
+    slave = samples["slave"].summary()
+    assert slave["max_ms"] >= 100.0, slave
+    assert slave["max_ms"] < longest_ms + 60.0  # a stall plus ordinary delay, not more
+    assert samples["master"].summary()["max_ms"] < 100.0  # master side untouched
