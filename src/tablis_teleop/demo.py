@@ -67,8 +67,9 @@ def run_demo(links: list[str] | None = None, duration_s: float | None = None,
         if stalls:
             print(f"link seed {seed}: the emulator injects stalls at "
                   + ", ".join(f"{t:.1f} s ({ms:.0f} ms)" for t, ms in stalls))  # fmt: skip
-        plan = make_plan(RunOptions(graph=graph or DEFAULT_GRAPH, link=link, duration_s=duration_s,
-                                    record=bag, run_dir=out_dir / f"run-{link}", seed=seed))  # fmt: skip
+        options = RunOptions(graph=graph or DEFAULT_GRAPH, link=link, duration_s=duration_s,
+                             record=bag, run_dir=out_dir / f"run-{link}", seed=seed)  # fmt: skip
+        plan = make_plan(options)
         code = execute(plan)
         if code != 0:
             print(

@@ -1,1 +1,1 @@
-"""Benchmark commands (`teleop bench NAME` runs NAME.main()); numbers go in the README, not in tests."""
+"""Benchmark commands: `teleop bench NAME` runs NAME.main(); numbers go in the README."""

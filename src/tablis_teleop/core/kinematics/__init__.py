@@ -1,0 +1,1 @@
+"""Pure kinematics algorithms (see README design section)."""
