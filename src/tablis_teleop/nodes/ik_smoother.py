@@ -1,0 +1,176 @@
+"""ik_smoother: assisted whole-body targets -> executable joint command (thesis 3.4).
+
+Topics:
+    in   /slave/assisted_targets      WholeBodyTargets (best effort), from balance_assist
+    out  /slave/whole_body_command    WholeBodyCommand: smoothed joints and velocities,
+                                      base pose, COM ref and ZMP ref (flow steps 5-8)
+    out  /slave/ik_state              IkState: residual per constraint, iterations,
+                                      spline duration, compute time
+
+Rate: one cycle per received targets sample (the tracker runs at 500 Hz);
+``dt`` is the difference of consecutive target stamps, clamped to
+[0.5, max_dt_periods] x 1/rate_hz, so the node runs identically on sim time
+(lockstep: the output carries the input's stamp) and on wall time.
+
+Parameters: robot (config/robots/<robot>.yaml or a path), rate_hz,
+iterations_per_cycle, smoother_rule (thesis | peak_limited), max_dt_periods,
+floor_height_m.
+
+Bad input: non-finite values, non-unit quaternions or a stamp not newer than
+the previous one are rejected (counted in IkState.rejected_inputs, throttled
+warning); the last valid command is published again with the new stamp, so
+downstream lockstep stages never wait and never see a NaN. Targets outside
+the workspace are solved to the weighted-nearest posture with bounded steps;
+joints never leave their limits. A robot YAML that does not load ends the
+process with a configuration error (exit 2) naming the file and key.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, replace
+
+from rclpy.node import Node
+from tablis_interfaces.msg import IkState, WholeBodyCommand, WholeBodyTargets
+
+from tablis_teleop.conversions import (
+    append_stage,
+    from_msg,
+    header,
+    ns_from_time,
+    to_msg,
+    trace_to_msg,
+)
+from tablis_teleop.core import types as ct
+from tablis_teleop.core.config import param
+from tablis_teleop.core.errors import InputRejected
+from tablis_teleop.core.kinematics.pipeline import IkSmootherPipeline, PipelineConfig
+from tablis_teleop.core.kinematics.robot_model import load_robot
+from tablis_teleop.core.kinematics.smoother import SmootherConfig
+from tablis_teleop.core.kinematics.whole_body_ik import IkConfig, ik_targets_from_whole_body_targets
+from tablis_teleop.nodes.base import STREAM_QOS, RejectionCounter, run_node, wall_ns
+from tablis_teleop.nodes.params import declare_params
+
+TARGETS_TOPIC = "/slave/assisted_targets"
+COMMAND_TOPIC = "/slave/whole_body_command"
+STATE_TOPIC = "/slave/ik_state"
+
+
+@dataclass(frozen=True)
+class IkSmootherNodeConfig:
+    """Parameters of the ik_smoother node."""
+
+    robot: str = param("talos", "robot YAML: config/robots/<name>.yaml or a path")
+    rate_hz: float = param(500.0, "nominal control rate (Hz)", lo=10.0, hi=2000.0)
+    iterations_per_cycle: int = param(1, "LM iterations per cycle", lo=1, hi=50)
+    smoother_rule: str = param("thesis", "spline duration rule", choices=("thesis", "peak_limited"))
+    max_dt_periods: float = param(5.0, "largest dt used, in nominal periods", lo=1.0, hi=100.0)
+    floor_height_m: float = param(0.0, "floor height for the ZMP reference (m)", lo=-1.0, hi=1.0)
+
+
+CONFIG = IkSmootherNodeConfig
+
+
+class IkSmootherNode(Node):
+    """See module docstring."""
+
+    def __init__(self, **kwargs: object) -> None:
+        super().__init__("ik_smoother", **kwargs)
+        self.config = declare_params(self, IkSmootherNodeConfig).config
+        c = self.config
+        self.robot = load_robot(c.robot)
+        pipeline_config = PipelineConfig(
+            ik=IkConfig(iterations_per_cycle=c.iterations_per_cycle),
+            smoother=SmootherConfig(duration_rule=c.smoother_rule),
+        )
+        self.pipeline = IkSmootherPipeline(self.robot, pipeline_config)
+        self.rejections = RejectionCounter(self, "assisted targets")
+        self._last_stamp_ns: int | None = None
+        self._last_command: ct.WholeBodyCommand | None = None
+        self._seq = 0
+        self._cmd_pub = self.create_publisher(WholeBodyCommand, COMMAND_TOPIC, STREAM_QOS)
+        self._state_pub = self.create_publisher(IkState, STATE_TOPIC, STREAM_QOS)
+        self._sub = self.create_subscription(
+            WholeBodyTargets, TARGETS_TOPIC, self._on_targets, STREAM_QOS
+        )
+        self.get_logger().info(
+            f"robot {self.robot.config.name}: {self.robot.n_joints} joints, "
+            f"{c.iterations_per_cycle} LM iteration(s) per cycle"
+        )
+
+    def _dt_s(self, stamp_ns: int) -> float:
+        period_s = 1.0 / self.config.rate_hz
+        if self._last_stamp_ns is None:
+            return period_s
+        dt_s = (stamp_ns - self._last_stamp_ns) * 1e-9
+        return min(max(dt_s, 0.5 * period_s), self.config.max_dt_periods * period_s)
+
+    def _on_targets(self, msg: WholeBodyTargets) -> None:
+        received_ns = wall_ns()
+        stamp_ns = ns_from_time(msg.header.stamp)
+        trace = tuple(from_msg(msg).trace)
+        t0 = time.perf_counter()
+        try:
+            if self._last_stamp_ns is not None and stamp_ns <= self._last_stamp_ns:
+                raise InputRejected("header.stamp", stamp_ns, "not newer than the previous sample")
+            targets = ik_targets_from_whole_body_targets(from_msg(msg).validated())
+            out = self.pipeline.step(targets, self._dt_s(stamp_ns), self.config.floor_height_m)
+        except InputRejected as exc:
+            self.rejections.reject(exc)
+            if self._last_command is not None and stamp_ns > (self._last_stamp_ns or 0):
+                self._publish_hold(stamp_ns, trace, received_ns)
+            return
+        compute_s = time.perf_counter() - t0
+        self._last_stamp_ns = stamp_ns
+        q = out.q
+        command = ct.WholeBodyCommand(
+            stamp_ns=stamp_ns, seq=self._seq,
+            joint_names=self.robot.joint_names, positions_rad=q[7:], velocities_radps=out.v[6:],
+            base_pose=ct.Pose.of(q[:3], q[3:7]),
+            com_ref_m=out.reference.com_position_m, zmp_ref_m=out.reference.zmp_position_m,
+            trace=trace,
+        )  # fmt: skip
+        self._last_command = command
+        self._publish(command, received_ns)
+        self._publish_state(stamp_ns, out, compute_s, received_ns, trace)
+
+    def _publish(self, command: ct.WholeBodyCommand, received_ns: int) -> None:
+        self._seq += 1
+        trace = append_stage(
+            command.trace, self.get_name(), received_ns, wall_ns(), command.stamp_ns
+        )
+        self._cmd_pub.publish(to_msg(replace(command, seq=self._seq, trace=trace)))
+
+    def _publish_hold(self, stamp_ns: int, trace: tuple, received_ns: int) -> None:
+        assert self._last_command is not None
+        self._last_stamp_ns = stamp_ns
+        last = self._last_command
+        held = replace(last, stamp_ns=stamp_ns, velocities_radps=0.0 * last.velocities_radps,
+                       trace=trace)  # fmt: skip
+        self._publish(held, received_ns)
+
+    def _publish_state(self, stamp_ns, out, compute_s, received_ns, trace) -> None:
+        names = sorted(out.ik.residuals)
+        msg = IkState(
+            constraint_names=names,
+            position_residual_m=[float(out.ik.residuals[n].position_m) for n in names],
+            rotation_residual_rad=[float(out.ik.residuals[n].rotation_rad) for n in names],
+            iterations=int(out.ik.iterations), converged=bool(out.ik.converged),
+            joints_at_limit=int(out.ik.joints_at_limit),
+            spline_duration_s=float(out.spline_duration_s), compute_time_s=float(compute_s),
+            rejected_inputs=self.rejections.count,
+        )  # fmt: skip
+        msg.header = header(stamp_ns)
+        msg.trace = trace_to_msg(
+            append_stage(trace, self.get_name(), received_ns, wall_ns(), stamp_ns)
+        )
+        self._state_pub.publish(msg)
+
+
+def main(args: list[str] | None = None) -> int:
+    """Process entry point."""
+    return run_node(IkSmootherNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
