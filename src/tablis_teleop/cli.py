@@ -37,6 +37,22 @@ def _add_run_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=0, help="seed of the link emulator")
     p.add_argument("--readiness-timeout", type=float, default=30.0, dest="readiness_timeout_s")
     p.add_argument("--dry-run", action="store_true", help="print the resolved plan, start nothing")
+    p.add_argument("--only-host", help="run only this host's nodes, on this machine's network")
+    p.add_argument(
+        "--address",
+        action="append",
+        default=[],
+        dest="addresses",
+        metavar="HOST=IPV4",
+        help="real address of a graph host (with --only-host)",
+    )
+    p.add_argument(
+        "--peer-timeout",
+        type=float,
+        default=30.0,
+        dest="peer_timeout_s",
+        help="how long --only-host waits for the peer host (s)",
+    )
 
 
 def _options(args: argparse.Namespace):
@@ -45,7 +61,8 @@ def _options(args: argparse.Namespace):
     return RunOptions(
         graph=args.graph, link=args.link, duration_s=args.duration_s, record=args.record,
         sets=tuple(args.sets), robot=args.robot, scenario=args.scenario, domain_id=args.domain_id,
-        readiness_timeout_s=args.readiness_timeout_s, seed=args.seed,
+        readiness_timeout_s=args.readiness_timeout_s, seed=args.seed, only_host=args.only_host,
+        addresses=tuple(args.addresses), peer_timeout_s=args.peer_timeout_s,
     )  # fmt: skip
 
 

@@ -12,6 +12,7 @@ never became ready), 2 for a configuration error found before starting.
 
 from __future__ import annotations
 
+import ipaddress
 import json
 import os
 import shutil
@@ -64,6 +65,9 @@ class RunOptions:
     readiness_timeout_s: float = 30.0
     seed: int = 0
     run_dir: Path | None = None
+    only_host: str | None = None
+    addresses: tuple[str, ...] = ()  # "host=IPv4" overrides for --only-host
+    peer_timeout_s: float = 30.0
 
 
 @dataclass
@@ -92,6 +96,7 @@ class Plan:
     domain_id: int
     profile: LinkProfile | None
     profile_path: Path | None
+    host_addresses: dict[str, str] = field(default_factory=dict)
     monitors: list[ProcessPlan] = field(default_factory=list)
     nodes: list[ProcessPlan] = field(default_factory=list)
 
@@ -106,9 +111,11 @@ class Plan:
 
     def to_dict(self) -> dict[str, Any]:
         """The plan as plain data (printed by --dry-run, saved beside bags)."""
-        hosts = {h.name: {"address": h.address} for h in self.graph.hosts} or {
+        hosts = {name: {"address": a} for name, a in self.host_addresses.items()} or {
             LOCAL_HOST: {"network": "host loopback (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST)"}
         }
+        if self.options.only_host:
+            hosts[self.options.only_host]["this_machine"] = True
         link = None
         if self.profile is not None:
             link = {"profile": self.profile.name, "file": str(self.profile_path),
@@ -118,6 +125,7 @@ class Plan:
             "clock": self.graph.clock, "duration_s": self.duration_s,
             "domain_id": self.domain_id, "run_dir": str(self.run_dir),
             "record": str(self.options.record) if self.options.record else None,
+            "only_host": self.options.only_host,
             "robot": self.options.robot, "scenario": self.options.scenario,
             "hosts": hosts, "link": link,
             "processes": [
@@ -147,6 +155,21 @@ def _profile_path(name: str) -> Path:
     if name.endswith((".yaml", ".yml")) or "/" in name:
         return Path(name)
     return CONFIG_DIR / "netem" / f"{name}.yaml"
+
+
+def _host_addresses(graph: Graph, options: RunOptions) -> dict[str, str]:
+    addresses = {h.name: h.address for h in graph.hosts}
+    for arg in options.addresses:
+        host, sep, ip = arg.partition("=")
+        if not sep or host not in addresses:
+            reason = f"expected HOST=IPv4 with HOST one of {sorted(addresses)}"
+            raise ConfigError("command line", "--address", arg, reason)
+        try:
+            ipaddress.IPv4Address(ip)
+        except ValueError:
+            raise ConfigError("command line", "--address", arg, "not an IPv4 address") from None
+        addresses[host] = f"{ip}/{addresses[host].split('/')[1]}"
+    return addresses
 
 
 def _base_env(graph: Graph, domain_id: int, run_dir: Path) -> dict[str, str]:
@@ -182,14 +205,39 @@ def make_plan(options: RunOptions) -> Plan:
     if graph.multi_host:
         profile_path = _profile_path(profile_name or "ideal")
         profile = load_profile(profile_path)
+    if options.only_host is not None:
+        if not graph.multi_host:
+            raise ConfigError("command line", "--only-host", options.only_host,
+                              f"graph {graph.name!r} has no hosts")  # fmt: skip
+        if options.only_host not in graph.host_names():
+            raise ConfigError("command line", "--only-host", options.only_host,
+                              f"unknown host (hosts: {', '.join(graph.host_names())})")  # fmt: skip
+        if options.link is not None:
+            raise ConfigError("command line", "--link", options.link,
+                              "a per-host run uses the real network; apply a profile with "
+                              "tc netem on the machine (docker/README.md)")  # fmt: skip
+        profile, profile_path = None, None
+    elif options.addresses:
+        raise ConfigError(
+            "command line", "--address", options.addresses[0], "only with --only-host"
+        )
     domain_id = options.domain_id if options.domain_id is not None else _default_domain_id()
     if not 0 <= domain_id <= 101:
         raise ConfigError("command line", "--domain-id", domain_id, "must be within 0..101")
     stamp = time.strftime("%Y%m%d-%H%M%S")
     run_dir = options.run_dir or REPO_ROOT / "runs" / f"{stamp}-{graph.name}-{os.getpid()}"
     base_env = _base_env(graph, domain_id, run_dir)
-    plan = Plan(graph, options, run_dir, domain_id, profile, profile_path)
+    addresses = _host_addresses(graph, options)
+    if options.only_host is not None:
+        # Real network: discovery only on this machine and, by unicast, the peer.
+        peer = next(h for h in graph.host_names() if h != options.only_host)
+        base_env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+        base_env["ROS_STATIC_PEERS"] = addresses[peer].split("/")[0]
+    plan = Plan(graph, options, run_dir, domain_id, profile, profile_path, addresses)
+    hosts_here = [options.only_host] if options.only_host else list(graph.host_names())
     for node in graph.nodes:
+        if node.host not in hosts_here:
+            continue
         params = resolve_params(graph, node, options.robot, options.scenario, options.sets)
         env = dict(base_env) | dict(node.env)
         env["_GRAPH_ENV_KEYS"] = ",".join(node.env)
@@ -197,7 +245,7 @@ def make_plan(options: RunOptions) -> Plan:
             node.name, node.host, node.executable, node.fqn, params, dict(node.remaps), env,
             node.restart, node.outputs, node.namespace,
         ))  # fmt: skip
-    for host in graph.host_names():
+    for host in hosts_here:
         on_host = [n for n in graph.nodes if n.host == host]
         monitor_params: dict[str, Any] = {
             "expected_outputs": sorted({t for n in on_host for t in n.outputs}),
@@ -265,6 +313,8 @@ def execute(plan: Plan, stream: Any = None) -> int:
 
     old_handlers = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
+        if plan.options.only_host is not None:
+            return _run_one_host(plan, sink, stop_requested)
         if plan.graph.multi_host:
             from tablis_teleop.orchestrator.netns import EmulatedHosts, cleanup_stale
 
@@ -290,6 +340,35 @@ def execute(plan: Plan, stream: Any = None) -> int:
     finally:
         for s, handler in old_handlers.items():
             signal.signal(s, handler)
+
+
+def _run_one_host(plan: Plan, sink: LogSink, stop_requested: list[str]) -> int:
+    """``--only-host``: meet the peer (same graph, same interfaces), then run this side."""
+    from tablis_teleop.orchestrator.peers import Hello, PeerError, PeerHandshake, interface_hashes
+
+    host = plan.options.only_host
+    assert host is not None  # the caller checked
+    peer_host = next(h for h in plan.host_addresses if h != host)
+    own_ip = plan.host_addresses[host].split("/")[0]
+    peer_ip = plan.host_addresses[peer_host].split("/")[0]
+    me = Hello(host, plan.graph.name, interface_hashes())
+    try:
+        handshake = PeerHandshake(me, own_ip, peer_ip)
+    except PeerError as exc:
+        sink.info(f"error: {exc}")
+        return 2
+    try:
+        sink.info(f"host {host} ({own_ip}): waiting for peer {peer_host} at {peer_ip}")
+        try:
+            peer = handshake.wait_for_peer(plan.options.peer_timeout_s)
+            handshake.check(peer, peer_host)
+        except PeerError as exc:
+            sink.info(f"error: {exc}")
+            return 2
+        sink.info(f"peer {peer_host} answered: same graph, {len(me.hashes)} interface types match")
+        return _run_processes(plan, sink, {host: []}, stop_requested)
+    finally:
+        handshake.close()
 
 
 def _wait(what: str, predicate: Any, processes: list[ManagedProcess], timeout_s: float,

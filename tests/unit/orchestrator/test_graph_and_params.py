@@ -79,7 +79,9 @@ def test_unknown_graph_lists_known_ones():
 def test_bad_param_value_names_params_file(tmp_path):
     params = tmp_path / "p.yaml"
     params.write_text("delay_prober:\n  ros__parameters:\n    probe_rate_hz: 5000.0\n")
-    path = _graph(tmp_path, f"nodes: [{{name: a, executable: {PROBER}, params_files: [{params}]}}]\n")
+    path = _graph(
+        tmp_path, f"nodes: [{{name: a, executable: {PROBER}, params_files: [{params}]}}]\n"
+    )
     with pytest.raises(ConfigError) as err:
         make_plan(RunOptions(graph=str(path)))
     assert err.value.source == str(params)
