@@ -1,0 +1,1 @@
+"""Pure network algorithms (see README design section)."""

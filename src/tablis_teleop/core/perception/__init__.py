@@ -1,0 +1,1 @@
+"""Pure perception algorithms (see README design section)."""
