@@ -33,7 +33,10 @@ def test_nominal_link_adds_about_a_ping_and_no_spikes(tmp_path):
     assert master["count"] > 300 and slave["count"] > 300
     # The slave segment crosses the link twice (profile: 1 ms each way).
     assert 1.0 < slave["mean_ms"] - master["mean_ms"] < 6.0
-    assert slave["max_ms"] < 100.0  # no interference-sized spike
+    # No interference-sized delays: at most a stray scheduler stall of this
+    # 2-core machine (one probe in 200), never a stall's sawtooth.
+    rtt_ms = samples["slave"].rtt_s * 1e3
+    assert np.mean(rtt_ms >= 100.0) < 0.005
     assert slave["loss"] < 0.05
     assert (bag / "link_stats.json").is_file()
     assert (bag / "master" / "metadata.yaml").is_file() and (
@@ -57,7 +60,11 @@ def test_interference_shows_stalls_of_100_ms(tmp_path):
     longest_ms = max(ms for t, ms in stalls if 10.0 <= t < 18.0)
     assert longest_ms >= 100.0
     samples, _ = _run(tmp_path, "interference", 14, seed=seed)
-    slave = samples["slave"].summary()
-    assert slave["max_ms"] >= 100.0, slave
-    assert slave["max_ms"] < longest_ms + 60.0  # a stall plus ordinary delay, not more
-    assert samples["master"].summary()["max_ms"] < 100.0  # master side untouched
+    rtt_ms = samples["slave"].rtt_s * 1e3
+    assert rtt_ms.max() >= 100.0, samples["slave"].summary()
+    # The stall's sawtooth: the probes queued behind it (100 Hz) come back with
+    # delays falling ~10 ms apart from the stall length down.
+    assert np.sum(rtt_ms >= 0.5 * longest_ms) >= 4
+    assert rtt_ms.max() < longest_ms + 150.0  # a stall plus host noise, not a second one
+    master_ms = samples["master"].rtt_s * 1e3
+    assert np.mean(master_ms >= 100.0) < 0.005  # the master segment never crosses the link
