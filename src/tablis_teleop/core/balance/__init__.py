@@ -1,0 +1,1 @@
+"""Pure balance algorithms (see README design section)."""
