@@ -4,12 +4,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from robot_targets import ROBOT
+from robot_targets import initial_targets as _initial_targets
 from tablis_interfaces.msg import IkState, WholeBodyCommand, WholeBodyTargets
 
 from tablis_teleop.conversions import from_msg, to_msg
 from tablis_teleop.core import types as ct
-from tablis_teleop.core.kinematics.robot_model import load_robot
-from tablis_teleop.core.kinematics.whole_body_ik import targets_from_posture
 from tablis_teleop.nodes.base import STREAM_QOS
 from tablis_teleop.nodes.ik_smoother import (
     COMMAND_TOPIC,
@@ -17,27 +17,6 @@ from tablis_teleop.nodes.ik_smoother import (
     TARGETS_TOPIC,
     IkSmootherNode,
 )
-
-ROBOT = load_robot("talos")
-
-
-def _pose(frame_target):
-    import pinocchio as pin
-
-    quat = pin.Quaternion(frame_target.rotation)
-    return ct.Pose.of(frame_target.position_m, [quat.x, quat.y, quat.z, quat.w])
-
-
-def _initial_targets(stamp_ns, seq, com_shift_m=(0.0, 0.0, 0.0)):
-    t = targets_from_posture(ROBOT, ROBOT.q_initial)
-    head = ct.Pose.of(np.zeros(3), _pose(t.head).quaternion_xyzw) if t.head else ct.Pose.identity()
-    base = _pose(t.base) if t.base else ct.Pose.identity()
-    return ct.WholeBodyTargets(
-        stamp_ns=stamp_ns, seq=seq,
-        com=ct.Pose.of(t.com_position_m + np.asarray(com_shift_m), base.quaternion_xyzw),
-        head=head, left_hand=_pose(t.left_hand), right_hand=_pose(t.right_hand),
-        left_foot=_pose(t.left_foot), right_foot=_pose(t.right_foot),
-    )  # fmt: skip
 
 
 @pytest.fixture
