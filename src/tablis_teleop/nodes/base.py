@@ -76,6 +76,11 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None) -> 
         return EXIT_CONFIG_ERROR
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:
+        # A stop signal can invalidate the context in the middle of a callback;
+        # whatever that callback raises then is part of the shutdown, not a bug.
+        if rclpy.ok():
+            raise
     finally:
         if node is not None:
             node.destroy_node()

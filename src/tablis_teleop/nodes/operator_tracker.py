@@ -1,0 +1,251 @@
+"""operator_tracker: operator motion → robot whole-body targets at 500 Hz (thesis 3.6).
+
+Topics:
+    out  /operator/targets  WholeBodyTargets (best effort): COM, head, hands, feet in
+                            the robot's world frame, operator sole forces and contact
+                            intents; trace[0] is this stage (received_wall_ns 0: a source)
+    out  /operator/status   diagnostic_msgs/DiagnosticArray (reliable, status_rate_hz):
+                            phase, countdown_remaining_s, dropout, input_age_s,
+                            rejected_invalid / rejected_teleport, hands_swapped,
+                            feet_swapped, source, source_finished
+    in   /clock             rosgraph_msgs/Clock, lockstep runs only
+
+Service: ``~/calibrate`` (std_srvs/Trigger): the current input becomes the
+operator's initial pose (refused, with the reason, without fresh input).
+
+Parameters: source (scenario | replay | tablis), scenario (config/scenarios
+name or YAML path), replay_file (CSV, MCAP or bag directory), replay_speed,
+replay_topic, robot (its initial pose is where retargeting starts), rate_hz,
+status_rate_hz, and ``tracker.*`` (:class:`TrackerConfig`: scale,
+countdown_s, blend_s, input_timeout_s, teleport_distance_m,
+max_tracker_speed_mps, swap_guard, swap_margin_m, lift_force_n, land_force_n).
+
+Timing: with ``use_sim_time`` (lockstep) exactly one sample per control
+period (``1/rate_hz`` of sim time, periods at whole multiples of it): the
+first /clock message in a period triggers the cycle, stamped with exactly
+that clock time, so downstream stages (and the stabilizer waiting for the
+command stamped t) match stamps; later /clock messages in the same period
+(finer sim steps, repeats) are ignored; a clock that goes back (sim
+restart) restarts the tracker. Otherwise a wall-rate timer at ``rate_hz`` stamps with ROS time.
+The source and tracker time is the time since the first cycle.
+
+Bad input (the tracker core): non-finite or non-unit poses, negative forces
+and trackers jumping > 0.3 m are rejected (counted, throttled warning) and
+the last targets repeated; no valid input for > input_timeout_s holds the
+targets with both feet's intent LANDED (status ``dropout``); a crossed
+left/right pair is swapped back. A bad scenario or recording, or source
+``tablis`` (not available yet), is a configuration error at start (exit 2)
+naming the file and line or record.
+
+Mode hook: :meth:`OperatorTrackerNode.apply_teleop_mode` maps SetTeleopMode
+IDLE / SYNC / HOLD / ESTOP onto the tracker, for whoever serves /teleop/set_mode.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.node import Node
+from rclpy.publisher import Publisher
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from std_srvs.srv import Trigger
+from tablis_interfaces.msg import WholeBodyTargets
+from tablis_interfaces.srv import SetTeleopMode
+
+from tablis_teleop.conversions import append_stage, header, ns_from_time, to_msg
+from tablis_teleop.core.config import param
+from tablis_teleop.core.kinematics.robot_model import load_robot
+from tablis_teleop.core.kinematics.whole_body_ik import targets_from_posture
+from tablis_teleop.core.operator.source import SOURCE_KINDS, make_source
+from tablis_teleop.core.operator.tracker import (
+    OperatorTracker,
+    TrackerConfig,
+    TrackerMode,
+    TrackerOutput,
+    TrackerPhase,
+)
+from tablis_teleop.nodes.base import RELIABLE_QOS, STREAM_QOS, RejectionCounter, run_node, wall_ns
+from tablis_teleop.nodes.params import declare_params
+
+TARGETS_TOPIC = "/operator/targets"
+STATUS_TOPIC = "/operator/status"
+CLOCK_TOPIC = "/clock"
+# Best effort matches any /clock publisher; a few deep so a burst is not lost.
+CLOCK_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.BEST_EFFORT
+)
+_MODES = {
+    SetTeleopMode.Request.IDLE: TrackerMode.IDLE,
+    SetTeleopMode.Request.SYNC: TrackerMode.SYNC,
+    SetTeleopMode.Request.HOLD: TrackerMode.HOLD,
+    SetTeleopMode.Request.ESTOP: TrackerMode.HOLD,
+}
+
+
+@dataclass(frozen=True)
+class OperatorTrackerNodeConfig:
+    """Parameters of the operator_tracker node."""
+
+    source: str = param("scenario", "where operator samples come from", choices=SOURCE_KINDS)
+    scenario: str = param("standing_idle", "config/scenarios/<name>.yaml or a path")
+    replay_file: str = param("", "CSV / MCAP tracker recording or bag directory (source replay)")
+    replay_speed: float = param(1.0, "replay speed factor", lo=0.01, hi=100.0)
+    replay_topic: str = param("", "MCAP topic to replay ('' = the only tracker channel)")
+    robot: str = param("talos", "robot YAML: config/robots/<name>.yaml or a path")
+    rate_hz: float = param(500.0, "control rate (Hz)", lo=1.0, hi=2000.0)
+    status_rate_hz: float = param(10.0, "status publish rate (Hz)", lo=0.1, hi=100.0)
+    tracker: TrackerConfig = field(default_factory=TrackerConfig)
+
+
+CONFIG = OperatorTrackerNodeConfig
+
+
+class OperatorTrackerNode(Node):
+    """See module docstring."""
+
+    def __init__(self, **kwargs: object) -> None:
+        super().__init__("operator_tracker", **kwargs)
+        self.config = c = declare_params(self, OperatorTrackerNodeConfig).config
+        self.source = make_source(
+            c.source,
+            scenario=c.scenario,
+            replay_file=c.replay_file,
+            replay_speed=c.replay_speed,
+            replay_topic=c.replay_topic,
+            source_name=f"node {self.get_name()} parameters",
+        )
+        robot = load_robot(c.robot)
+        self.tracker = OperatorTracker(targets_from_posture(robot, robot.q_initial), c.tracker)
+        self.rejections = RejectionCounter(self, "operator samples")
+        self._period_ns = round(1e9 / c.rate_hz)
+        self._status_every = max(1, round(c.rate_hz / c.status_rate_hz))
+        self._t0_ns: int | None = None
+        self._last_ns: int | None = None
+        self._last_period = -1
+        self._last_out: TrackerOutput | None = None
+        self._seq = 0
+        self._pub = self.create_publisher(WholeBodyTargets, TARGETS_TOPIC, STREAM_QOS)
+        self._status_pub = self.create_publisher(DiagnosticArray, STATUS_TOPIC, RELIABLE_QOS)
+        self._calibrate_srv = self.create_service(Trigger, "~/calibrate", self._on_calibrate)
+        self.lockstep = bool(self.get_parameter("use_sim_time").value)
+        if self.lockstep:
+            self._clock_sub = self.create_subscription(
+                Clock, CLOCK_TOPIC, self._on_clock, CLOCK_QOS
+            )
+        else:
+            self._timer = self.create_timer(1.0 / c.rate_hz, self._on_timer)
+        self.get_logger().info(
+            f"{self.source.description}; robot {robot.config.name}; "
+            f"{'lockstep on /clock' if self.lockstep else 'realtime'} at {c.rate_hz:g} Hz; "
+            f"countdown {c.tracker.countdown_s:g} s, scale {c.tracker.scale:g}"
+        )
+
+    # ------------------------------------------------------------------ timing
+    def _on_timer(self) -> None:
+        self._cycle(self.get_clock().now().nanoseconds)
+
+    def _on_clock(self, msg: Clock) -> None:
+        t_ns = ns_from_time(msg.clock)
+        # Control periods are whole multiples of the period in sim time; 1 % slack
+        # absorbs a sim clock computed in floating point.
+        period = (t_ns + self._period_ns // 100) // self._period_ns
+        if self._last_ns is not None:
+            if t_ns < self._last_ns:
+                self.get_logger().warning(f"/clock went back to {t_ns} ns: restarting the tracker")
+                self._t0_ns = self._last_ns = None
+                self.tracker.reset()
+            elif period <= self._last_period:
+                return  # same control period (finer sim steps, repeats)
+        self._last_period = period
+        self._cycle(t_ns)
+
+    def _cycle(self, stamp_ns: int) -> None:
+        if self._t0_ns is None:
+            self._t0_ns = stamp_ns
+        self._last_ns = stamp_ns
+        t_s = (stamp_ns - self._t0_ns) * 1e-9
+        out = self.tracker.step(t_s, self.source.sample(t_s))
+        if out.rejection is not None:
+            self.rejections.reject(out.rejection)
+        self._log_transition(out)
+        self._last_out = out
+        self._seq += 1
+        trace = append_stage((), self.get_name(), 0, wall_ns(), stamp_ns)
+        targets = replace(out.targets, stamp_ns=stamp_ns, seq=self._seq, trace=trace)
+        self._publish(self._pub, to_msg(targets))
+        if (self._seq - 1) % self._status_every == 0:
+            self._publish_status(stamp_ns, t_s, out)
+
+    def _publish(self, publisher: Publisher, msg: object) -> None:
+        try:
+            publisher.publish(msg)
+        except Exception:
+            # SIGINT/SIGTERM shut the context down between two bytecodes of this
+            # 500 Hz callback; only then is a failed publish expected.
+            if self.context.ok():
+                raise
+
+    # ----------------------------------------------------------------- services
+    def _on_calibrate(
+        self, _request: Trigger.Request, response: Trigger.Response
+    ) -> Trigger.Response:
+        if self._last_ns is None or self._t0_ns is None:
+            response.success, response.message = False, "no control cycle has run yet"
+        else:
+            t_s = (self._last_ns - self._t0_ns) * 1e-9
+            response.success, response.message = self.tracker.calibrate(t_s)
+        self.get_logger().info(f"calibrate: {response.message}")
+        return response
+
+    def apply_teleop_mode(self, mode: int) -> bool:
+        """Apply a SetTeleopMode mode (ESTOP holds); False for options the tracker ignores."""
+        if mode not in _MODES or self._last_ns is None or self._t0_ns is None:
+            return False
+        self.tracker.set_mode(_MODES[mode], (self._last_ns - self._t0_ns) * 1e-9)
+        return True
+
+    # ------------------------------------------------------------------- status
+    def _log_transition(self, out: TrackerOutput) -> None:
+        last = self._last_out
+        if last is None or out.phase != last.phase:
+            self.get_logger().info(f"phase {out.phase.name.lower()}")
+        if last is not None and out.dropout != last.dropout and out.phase == TrackerPhase.SYNC:
+            self.get_logger().warning(
+                "operator input lost: holding" if out.dropout else "operator input back: resuming"
+            )
+
+    def _publish_status(self, stamp_ns: int, t_s: float, out: TrackerOutput) -> None:
+        values = {
+            "phase": out.phase.name.lower(),
+            "countdown_remaining_s": f"{out.countdown_remaining_s:.3f}",
+            "blend_ratio": f"{out.blend_ratio:.3f}",
+            "dropout": str(out.dropout).lower(),
+            "input_age_s": f"{out.input_age_s:.3f}",
+            "rejected_invalid": str(out.rejected["invalid"]),
+            "rejected_teleport": str(out.rejected["teleport"]),
+            "hands_swapped": str(out.hands_swapped).lower(),
+            "feet_swapped": str(out.feet_swapped).lower(),
+            "source": self.source.description,
+            "source_finished": str(self.source.finished(t_s)).lower(),
+            "seq": str(self._seq),
+        }
+        warn = out.dropout or out.hands_swapped or out.feet_swapped or out.rejection is not None
+        status = DiagnosticStatus(
+            level=DiagnosticStatus.WARN if warn else DiagnosticStatus.OK,
+            name=self.get_name(),
+            message=f"{values['phase']}{', dropout' if out.dropout else ''}",
+            hardware_id=self.config.source,
+            values=[KeyValue(key=k, value=v) for k, v in values.items()],
+        )
+        self._publish(self._status_pub, DiagnosticArray(header=header(stamp_ns), status=[status]))
+
+
+def main(args: list[str] | None = None) -> int:
+    """Process entry point."""
+    return run_node(OperatorTrackerNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,235 @@
+"""operator_tracker node: realtime rate, lockstep on /clock, calibration, sources and bad files."""
+
+from __future__ import annotations
+
+import itertools
+import time
+
+import numpy as np
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock
+from std_srvs.srv import Trigger
+from tablis_interfaces.msg import WholeBodyTargets
+
+from tablis_teleop.conversions import from_msg, time_from_ns, to_msg
+from tablis_teleop.core.errors import ConfigError
+from tablis_teleop.core.operator.replay import load_recording, write_csv
+from tablis_teleop.core.operator.sample import LEFT_HAND, RIGHT_HAND, OperatorSample
+from tablis_teleop.core.operator.scenarios import make_scenario
+from tablis_teleop.nodes.base import STREAM_QOS
+from tablis_teleop.nodes.operator_tracker import (
+    STATUS_TOPIC,
+    TARGETS_TOPIC,
+    OperatorTrackerNode,
+)
+
+PERIOD_NS = 2_000_000
+T0_NS = 1_000_000_000  # the sim clock of the first control period
+
+
+def _params(**values) -> list[Parameter]:
+    return [Parameter(name, value=value) for name, value in values.items()]
+
+
+def _status(msg: DiagnosticArray) -> dict[str, str]:
+    return {kv.key: kv.value for kv in msg.status[0].values}
+
+
+@pytest.fixture
+def lockstep(ros):
+    """A lockstep tracker factory: returns (node, drive(times_ns), targets, statuses)."""
+
+    def make(**values):
+        node = ros.add(OperatorTrackerNode,
+                       parameter_overrides=_params(use_sim_time=True, **values))  # fmt: skip
+        clock = ros.publisher(Clock, "/clock")
+        targets = ros.collect(WholeBodyTargets, TARGETS_TOPIC, STREAM_QOS)
+        statuses = ros.collect(DiagnosticArray, STATUS_TOPIC)
+        # rclpy's own time source and the tracker both subscribe to /clock.
+        assert ros.spin_until(lambda: clock.get_subscription_count() >= 2, 5.0)
+        ros.spin_for(0.3)
+
+        def drive(times_ns, expect_output=True):
+            for t_ns in times_ns:
+                count = len(targets)
+                clock.publish(Clock(clock=time_from_ns(t_ns)))
+                if expect_output:
+                    assert ros.spin_until(lambda c=count: len(targets) > c, 5.0), t_ns
+
+        return node, drive, targets, statuses
+
+    return make
+
+
+def test_realtime_publishes_at_the_rate(ros):
+    ros.add(OperatorTrackerNode, parameter_overrides=_params(rate_hz=500.0))
+    targets = ros.collect(WholeBodyTargets, TARGETS_TOPIC, STREAM_QOS)
+    statuses = ros.collect(DiagnosticArray, STATUS_TOPIC)
+    assert ros.spin_until(lambda: len(targets) > 0, 5.0)
+    start, t0 = len(targets), time.monotonic()
+    ros.spin_for(2.0)
+    rate_hz = (len(targets) - start) / (time.monotonic() - t0)
+    # 498 Hz as its own process; here it shares one executor with the collector on 2 cores.
+    assert 0.7 * 500.0 < rate_hz < 1.1 * 500.0, rate_hz
+    data = [from_msg(m) for m in targets]
+    assert np.all(np.diff([d.seq for d in data]) >= 1)  # best effort: gaps possible, no repeats
+    assert np.all(np.diff([d.stamp_ns for d in data]) > 0)
+    assert abs(data[-1].stamp_ns - time.time_ns()) < 1e9  # stamped with (wall) ROS time
+    first = data[-1].trace[0]
+    assert first.stage == "operator_tracker" and first.received_wall_ns == 0
+    assert first.sim_time_ns == data[-1].stamp_ns
+    assert ros.spin_until(lambda: len(statuses) > 0, 2.0)
+    status = _status(statuses[-1])
+    assert status["phase"] == "countdown" and float(status["countdown_remaining_s"]) > 2.0
+    assert "scenario standing_idle" in status["source"]
+
+
+def test_lockstep_publishes_one_sample_per_clock_period(ros, lockstep):
+    node, drive, targets, statuses = lockstep(**{"tracker.countdown_s": 0.05})
+    assert node.lockstep
+    ticks = [T0_NS + k * PERIOD_NS for k in range(100)]
+    for t_ns in ticks:
+        drive([t_ns])
+        drive([t_ns + PERIOD_NS // 2], expect_output=False)  # a 1 ms physics sub-step
+        drive([t_ns + PERIOD_NS // 2], expect_output=False)  # and a repeat of it
+    data = [from_msg(m) for m in targets]
+    assert [d.stamp_ns for d in data] == ticks  # exactly one per period, stamped with its time
+    assert [d.seq for d in data] == list(range(1, 101))
+    assert all(d.trace[0].sim_time_ns == d.stamp_ns for d in data)
+    assert ros.spin_until(lambda: len(statuses) >= 2, 5.0)  # at 10 Hz of sim time
+    assert ros_status_phases(statuses) == {"countdown", "sync"}
+    # A clock a little off the period grid (floating-point sim time) still counts.
+    drive([T0_NS + 100 * PERIOD_NS - 1_000])
+    assert len(targets) == 101
+    # A clock that goes back (the sim restarted) restarts the tracker: a new countdown.
+    drive([T0_NS])
+    assert from_msg(targets[-1]).stamp_ns == T0_NS
+    assert node.tracker.phase.name == "COUNTDOWN"
+
+
+def ros_status_phases(statuses) -> set[str]:
+    return {_status(m)["phase"] for m in statuses}
+
+
+def test_calibration_service(ros, lockstep):
+    node, drive, _targets, _statuses = lockstep(**{"tracker.countdown_s": 0.0})
+    client = ros.probe.create_client(Trigger, "/operator_tracker/calibrate")
+    assert client.wait_for_service(timeout_sec=5.0)
+
+    def call():
+        future = client.call_async(Trigger.Request())
+        assert ros.spin_until(future.done, 5.0)
+        return future.result()
+
+    refused = call()
+    assert not refused.success and "no control cycle" in refused.message
+    drive([T0_NS + k * PERIOD_NS for k in range(20)])
+    done = call()
+    assert done.success and "operator initial pose" in done.message
+    assert node.tracker.operator_initial is not None
+
+
+def test_mode_hook_maps_teleop_modes(lockstep):
+    from tablis_interfaces.srv import SetTeleopMode
+
+    node, drive, _targets, _statuses = lockstep(**{"tracker.countdown_s": 0.0})
+    assert not node.apply_teleop_mode(SetTeleopMode.Request.HOLD)  # no cycle yet
+    drive([T0_NS, T0_NS + PERIOD_NS])
+    assert node.apply_teleop_mode(SetTeleopMode.Request.ESTOP)
+    drive([T0_NS + 2 * PERIOD_NS])
+    assert node.tracker.phase.name == "HOLD"
+    assert not node.apply_teleop_mode(SetTeleopMode.Request.DUAL_ARM)  # not the tracker's
+
+
+def _bad_recording(path):
+    """90 Hz tracker data with every bad input of the issue in it."""
+    scenario = make_scenario("walk_forward", {"start_s": 0.0})
+    samples, t = [], 0.0
+    for k in range(180):  # 2 s
+        t = k / 90.0
+        if 0.5 <= t < 1.0:
+            continue  # a 0.5 s dropout
+        s = scenario.sample(t)
+        poses = s.poses.copy()
+        if 0.3 <= t < 0.35:
+            poses[RIGHT_HAND, 0] += 1.0  # teleports 1 m
+        if 0.4 <= t < 0.45:
+            poses[:, :] = np.nan  # lost tracking
+        if t >= 1.5:
+            poses[[LEFT_HAND, RIGHT_HAND]] = poses[[RIGHT_HAND, LEFT_HAND]]  # IDs swapped
+        recorded_t = t - 20.0 if t >= 1.2 else t  # the recorder's clock jumped back
+        samples.append(OperatorSample(recorded_t, poses, s.left_foot_force_n, s.right_foot_force_n))
+    return write_csv(path, samples)
+
+
+def test_replay_of_bad_tracker_data_is_held_and_recovered(ros, lockstep, tmp_path):
+    path = _bad_recording(tmp_path / "bad_session.csv")
+    assert len(load_recording(path).clock_jumps) == 1
+    node, drive, targets, statuses = lockstep(
+        source="replay", replay_file=str(path), status_rate_hz=100.0,
+        **{"tracker.countdown_s": 0.0, "tracker.blend_s": 0.2},
+    )  # fmt: skip
+    drive([T0_NS + k * PERIOD_NS for k in range(1000)])  # 2 s of sim time
+    ros.spin_until(lambda: len(statuses) >= 200, 5.0)
+    data = [from_msg(m) for m in targets]
+    assert len(data) == 1000 and all(d.validated() for d in data)  # finite, unit quaternions
+    steps = [np.linalg.norm(b.right_hand.position_m - a.right_hand.position_m)
+             for a, b in itertools.pairwise(data)]  # fmt: skip
+    assert max(steps) < 0.02  # no 1 m (or 0.96 m) jump ever reaches the robot
+    seen = [_status(m) for m in statuses]
+    assert any(s["dropout"] == "true" for s in seen)
+    assert int(seen[-1]["rejected_teleport"]) > 0 and int(seen[-1]["rejected_invalid"]) > 0
+    assert seen[-1]["hands_swapped"] == "true" and seen[-1]["dropout"] == "false"
+    # The robot's left hand stays on the left although the tracker IDs are swapped.
+    assert data[-1].left_hand.position_m[1] > data[-1].right_hand.position_m[1] + 0.5
+    assert node.tracker.phase.name == "SYNC"
+
+
+def test_bad_sources_are_config_errors_at_start(ros, tmp_path):
+    path = write_csv(tmp_path / "rec.csv", [make_scenario("standing_idle").sample(t) for t in
+                                            (0.0, 0.01, 0.02)])  # fmt: skip
+    lines = path.read_text().splitlines()
+    lines[2] = lines[2].replace(",", ";", 3)
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(ConfigError) as err:
+        ros.add(OperatorTrackerNode,
+                parameter_overrides=_params(source="replay", replay_file=str(path)))  # fmt: skip
+    assert "rec.csv" in str(err.value) and "line 3" in str(err.value)
+    with pytest.raises(ConfigError, match="not available yet"):
+        ros.add(OperatorTrackerNode, parameter_overrides=_params(source="tablis"))
+    with pytest.raises(ConfigError, match="no such scenario file"):
+        ros.add(OperatorTrackerNode, parameter_overrides=_params(scenario="moonwalk"))
+    with pytest.raises(ConfigError) as err:
+        ros.add(OperatorTrackerNode, parameter_overrides=_params(**{"tracker.scale": -1.0}))
+    assert "tracker.scale" in str(err.value)
+
+
+def test_replay_of_a_recorded_whole_body_targets_bag(tmp_path):
+    """A rosbag2 MCAP of WholeBodyTargets (as `--record` writes it) replays as tracker data."""
+    from rclpy.serialization import serialize_message
+
+    from tablis_teleop.core import types as ct
+    from tablis_teleop.orchestrator.recorder import BagRecorder
+
+    scenario = make_scenario("reach_and_lift", {"start_s": 0.0})
+    bag = BagRecorder(tmp_path / "bag")
+    assert bag.add_topic("/operator/targets", "tablis_interfaces/msg/WholeBodyTargets")
+    originals = []
+    for k in range(30):
+        s = scenario.sample(1.0 + 0.02 * k)
+        poses = {name: s.pose(tracker) for name, tracker in (
+            ("com", "waist"), ("head", "head"), ("left_hand", "left_hand"),
+            ("right_hand", "right_hand"), ("left_foot", "left_foot"), ("right_foot", "right_foot"))}  # fmt: skip
+        data = ct.WholeBodyTargets(stamp_ns=5 * 10**9 + k * 20_000_000, seq=k,
+                                   left_foot_force_n=s.left_foot_force_n,
+                                   right_foot_force_n=s.right_foot_force_n, **poses)  # fmt: skip
+        bag.write("/operator/targets", data.stamp_ns, serialize_message(to_msg(data)))
+        originals.append(s)
+    bag.close()
+    recording = load_recording(tmp_path / "bag")
+    assert len(recording) == 30
+    np.testing.assert_allclose(recording.times_s, 5.0 + 0.02 * np.arange(30), atol=1e-9)
+    np.testing.assert_array_equal(recording.poses, [s.poses for s in originals])
+    assert recording.forces_n[3, 0] == originals[3].left_foot_force_n
