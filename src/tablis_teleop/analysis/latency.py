@@ -8,6 +8,7 @@ time (published - received) and, for every hop, the transport time
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Iterable
 
 import numpy as np
@@ -34,7 +35,7 @@ def hop_latencies(traces: Iterable[list]) -> dict[str, dict[str, dict[str, float
         for s in trace:
             if s.received_wall_ns > 0 and s.published_wall_ns >= s.received_wall_ns:
                 stages.setdefault(s.stage, []).append(s.published_wall_ns - s.received_wall_ns)
-        for a, b in zip(trace, trace[1:], strict=False):
+        for a, b in itertools.pairwise(trace):
             if b.received_wall_ns > 0 and a.published_wall_ns > 0:
                 hops.setdefault(f"{a.stage} -> {b.stage}", []).append(
                     b.received_wall_ns - a.published_wall_ns
