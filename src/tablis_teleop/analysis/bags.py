@@ -10,9 +10,10 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 from pathlib import Path
+from struct import error as struct_error
 from typing import Any
 
-from rosbags.highlevel import AnyReader
+from rosbags.highlevel import AnyReader, AnyReaderError
 
 from tablis_teleop.core.errors import TeleopError
 from tablis_teleop.orchestrator.recorder import project_typestore
@@ -35,13 +36,53 @@ def host_bags(path: Path) -> dict[str, Path]:
     return bags
 
 
-def read_topics(path: Path, topics: tuple[str, ...]) -> Iterator[tuple[str, str, int, Any]]:
-    """Yield ``(host, topic, log_time_ns, message)`` for ``topics`` from every host bag."""
+def read_topics(
+    path: Path, topics: tuple[str, ...], warnings: list[str] | None = None
+) -> Iterator[tuple[str, str, int, Any]]:
+    """Yield ``(host, topic, log_time_ns, message)`` for ``topics`` from every host bag.
+
+    A bag whose writer was killed (no MCAP summary, last chunk cut) is read
+    sequentially up to its last complete chunk; a line saying so is appended
+    to ``warnings`` instead of raising.
+    """
     store = project_typestore()
     for host, bag in host_bags(path).items():
-        with AnyReader([bag], default_typestore=store) as reader:
-            connections = [c for c in reader.connections if c.topic in topics]
-            if not connections:
-                continue  # (an empty list would mean "every connection" to rosbags)
-            for conn, stamp_ns, raw in reader.messages(connections=connections):
-                yield host, conn.topic, stamp_ns, reader.deserialize(raw, conn.msgtype)
+        try:
+            with AnyReader([bag], default_typestore=store) as reader:
+                connections = [c for c in reader.connections if c.topic in topics]
+                if not connections:
+                    continue  # (an empty list would mean "every connection" to rosbags)
+                for conn, stamp_ns, raw in reader.messages(connections=connections):
+                    yield host, conn.topic, stamp_ns, reader.deserialize(raw, conn.msgtype)
+        except AnyReaderError as exc:
+            count = 0
+            for topic, stamp_ns, msg in _read_truncated(bag, topics, store):
+                count += 1
+                yield host, topic, stamp_ns, msg
+            if warnings is not None:
+                warnings.append(f"{bag}: incomplete bag ({exc}); read {count} messages up to "
+                                "its last complete chunk")  # fmt: skip
+
+
+def _read_truncated(
+    bag: Path, topics: tuple[str, ...], store: Any
+) -> Iterator[tuple[str, int, Any]]:
+    from mcap.exceptions import McapError
+    from mcap.reader import NonSeekingReader
+
+    for mcap_file in sorted(bag.glob("*.mcap")):
+        with mcap_file.open("rb") as stream:
+            reader = NonSeekingReader(stream, record_size_limit=1 << 30)
+            try:
+                for schema, channel, message in reader.iter_messages(
+                    topics=list(topics), log_time_order=False
+                ):
+                    if schema is None:
+                        continue
+                    yield (
+                        channel.topic,
+                        message.log_time,
+                        store.deserialize_cdr(message.data, schema.name),
+                    )
+            except (McapError, EOFError, ValueError, struct_error):
+                continue
