@@ -25,7 +25,12 @@ from tablis_teleop.core.errors import ConfigError, TeleopError
 def _add_run_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--graph", required=True, help="graph name (config/graphs/NAME.yaml) or path")
     p.add_argument("--link", help="link profile for two-host graphs (config/netem/NAME.yaml)")
-    p.add_argument("--duration", type=float, dest="duration_s", help="stop after S seconds")
+    p.add_argument(
+        "--duration",
+        type=float,
+        dest="duration_s",
+        help="stop after S seconds (sim time for lockstep graphs)",
+    )
     p.add_argument("--record", type=Path, help="record all topics to this new bag directory")
     p.add_argument("--set", action="append", default=[], dest="sets", metavar="NODE.KEY=VALUE",
                    help="override a node parameter (highest layer; repeatable)")  # fmt: skip

@@ -3,7 +3,8 @@
 One runs on every host of a graph. Every ``report_period_s`` it lists the
 nodes and topics it can discover and prints one JSON line on stdout when that
 changes (``{"monitor": {"nodes": [...], "outputs_seen": [...]}}``), which the
-orchestrator reads to decide when the graph is ready. With ``bag_path`` set
+orchestrator reads to decide when the graph is ready (plus ``sim_time_s``
+from ``/clock`` in lockstep runs, where the duration counts sim time). With ``bag_path`` set
 it subscribes (serialized, best effort) to every topic that a node of
 ``record_nodes`` publishes (all topics when empty) and writes a rosbag2 MCAP
 bag; ``recording_stats.json`` beside it has per-topic received and
@@ -27,6 +28,7 @@ from dataclasses import dataclass
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock as ClockMsg
 
 from tablis_teleop.core.config import param
 from tablis_teleop.nodes.base import run_node, wall_ns
@@ -70,6 +72,10 @@ class GraphMonitor(Node):
         self._subs: dict[str, object] = {}
         self._outputs_seen: set[str] = set()
         self._last_report = ""
+        self._sim_time_s: float | None = None
+        self._last_sim_report = -1.0
+        # Lockstep runs: the orchestrator measures run length in sim time.
+        self._clock_sub = self.create_subscription(ClockMsg, "/clock", self._on_clock, _RECORD_QOS)
         self._timer = self.create_timer(self.config.report_period_s, self._poll)
 
     def _wanted(self, topic: str) -> bool:
@@ -108,6 +114,9 @@ class GraphMonitor(Node):
             self._outputs_seen.add(topic)
             self._report()
 
+    def _on_clock(self, msg: ClockMsg) -> None:
+        self._sim_time_s = msg.clock.sec + msg.clock.nanosec * 1e-9
+
     def _poll(self) -> None:
         for topic, types in self.get_topic_names_and_types():
             if topic not in self._subs and types:
@@ -118,9 +127,11 @@ class GraphMonitor(Node):
         nodes = sorted(
             f"{ns.rstrip('/')}/{name}" for name, ns in self.get_node_names_and_namespaces()
         )
-        report = json.dumps(
-            {"monitor": {"nodes": nodes, "outputs_seen": sorted(self._outputs_seen)}}
-        )
+        body: dict[str, object] = {"nodes": nodes, "outputs_seen": sorted(self._outputs_seen)}
+        if self._sim_time_s is not None and self._sim_time_s != self._last_sim_report:
+            self._last_sim_report = self._sim_time_s
+            body["sim_time_s"] = self._sim_time_s
+        report = json.dumps({"monitor": body})
         if report != self._last_report:
             self._last_report = report
             print(report, file=sys.stdout, flush=True)

@@ -5,6 +5,7 @@ A graph YAML (``config/graphs/<name>.yaml``)::
     name: delay_probe
     description: free text
     clock: realtime            # realtime | lockstep (nodes get use_sim_time)
+    robot: talos               # default robot parameter layer (--robot overrides)
     duration_s: 0              # default run length; 0 = until Ctrl-C
     hosts:                     # optional; without it everything runs on loopback
       master: {address: 10.231.0.1/24}
@@ -100,6 +101,7 @@ class Graph:
     hosts: tuple[HostSpec, ...]
     link_profile: str | None
     nodes: tuple[NodeSpec, ...]
+    robot: str | None = None
 
     @property
     def multi_host(self) -> bool:
@@ -302,7 +304,7 @@ def load_graph(name_or_path: str) -> Graph:
         known = ", ".join(available_graphs())
         raise ConfigError(str(path), "<file>", name_or_path, f"no such graph (known: {known})")
     r = _Reader(path, load_yaml(path))
-    r.check_keys({"name", "description", "clock", "duration_s", "hosts", "link", "nodes"})
+    r.check_keys({"name", "description", "clock", "duration_s", "hosts", "link", "nodes", "robot"})
     clock = r.get("clock", str, "realtime")
     if clock not in _CLOCKS:
         raise r.fail("clock", clock, f"not one of {list(_CLOCKS)}")
@@ -329,4 +331,5 @@ def load_graph(name_or_path: str) -> Graph:
     return Graph(
         name=r.get("name", str, path.stem), path=path, description=r.get("description", str, ""),
         clock=clock, duration_s=duration_s, hosts=hosts, link_profile=profile, nodes=tuple(nodes),
+        robot=r.get("robot", str, None),
     )  # fmt: skip

@@ -126,7 +126,7 @@ class Plan:
             "domain_id": self.domain_id, "run_dir": str(self.run_dir),
             "record": str(self.options.record) if self.options.record else None,
             "only_host": self.options.only_host,
-            "robot": self.options.robot, "scenario": self.options.scenario,
+            "robot": self.options.robot or self.graph.robot, "scenario": self.options.scenario,
             "hosts": hosts, "link": link,
             "processes": [
                 {"name": p.name, "host": p.host, "module": p.module, "node": p.fqn,
@@ -238,7 +238,8 @@ def make_plan(options: RunOptions) -> Plan:
     for node in graph.nodes:
         if node.host not in hosts_here:
             continue
-        params = resolve_params(graph, node, options.robot, options.scenario, options.sets)
+        robot = options.robot or graph.robot
+        params = resolve_params(graph, node, robot, options.scenario, options.sets)
         env = dict(base_env) | dict(node.env)
         env["_GRAPH_ENV_KEYS"] = ",".join(node.env)
         plan.nodes.append(ProcessPlan(
@@ -277,6 +278,7 @@ class _Readiness:
     def __init__(self) -> None:
         self.nodes: dict[str, set[str]] = {}
         self.outputs: dict[str, set[str]] = {}
+        self.sim_time_s: float | None = None
 
     def on_line(self, monitor_name: str, text: str) -> bool:
         if not text.startswith('{"monitor"'):
@@ -288,6 +290,8 @@ class _Readiness:
         host = monitor_name.removeprefix("graph_monitor_")
         self.nodes[host] = set(report["nodes"])
         self.outputs[host] = set(report["outputs_seen"])
+        if "sim_time_s" in report:
+            self.sim_time_s = float(report["sim_time_s"])
         return True
 
 
@@ -422,6 +426,10 @@ def _run_processes(plan: Plan, sink: LogSink, prefixes: dict[str, list[str]],
         sink.info(f"graph {plan.graph.name!r} ready in {time.monotonic() - t0:.1f} s "
                   f"({len(plan.nodes)} nodes, domain {plan.domain_id})")  # fmt: skip
         t_ready = time.monotonic()
+        lockstep = plan.graph.clock == "lockstep"
+        sim_ready_s = readiness.sim_time_s or 0.0
+        # In lockstep the duration is sim time; a wall limit guards against a stuck graph.
+        wall_limit_s = max(120.0, 60.0 * plan.duration_s) if lockstep else plan.duration_s
         while True:
             if stop_requested:
                 raise _Stop(stop_requested[0])
@@ -437,8 +445,18 @@ def _run_processes(plan: Plan, sink: LogSink, prefixes: dict[str, list[str]],
             if nodes and all(proc.finished for proc in nodes):
                 sink.info("all nodes finished")
                 break
-            if plan.duration_s and now - t_ready >= plan.duration_s:
-                sink.info(f"duration {plan.duration_s:g} s reached")
+            sim_elapsed_s = (readiness.sim_time_s or 0.0) - sim_ready_s
+            if plan.duration_s and lockstep and sim_elapsed_s >= plan.duration_s:
+                sink.info(f"duration {plan.duration_s:g} s of sim time reached "
+                          f"(wall {now - t_ready:.1f} s)")  # fmt: skip
+                break
+            if plan.duration_s and now - t_ready >= wall_limit_s:
+                if lockstep:
+                    sink.info(f"stopping: {plan.duration_s:g} s of sim time not reached within "
+                              f"{wall_limit_s:g} s of wall time")  # fmt: skip
+                    code = 1
+                else:
+                    sink.info(f"duration {plan.duration_s:g} s reached")
                 break
             time.sleep(0.05)
     except _Stop as stop:
