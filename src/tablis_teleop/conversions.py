@@ -379,3 +379,232 @@ def append_stage(
 ) -> tuple[ct.StageStamp, ...]:  # fmt: skip
     """Return ``trace`` with one more stage record at the end."""
     return (*trace, ct.StageStamp(stage, received_wall_ns, published_wall_ns, sim_time_ns))
+
+
+# === TABLIS master side (issue 7): MasterState, MotorThermalState, VirtualOperatorState ===
+# Added as its own section; the data types live in tablis_teleop.core.haptics.types.
+from geometry_msgs.msg import Twist  # noqa: E402
+
+from tablis_teleop.core.haptics import types as ht  # noqa: E402
+
+_MASTER_LIMBS = ct.LIMBS  # left_hand, right_hand, left_foot, right_foot
+MASTER_FRAME = "tablis_base"
+
+
+def twist6_to_msg(twist: ct.Vec) -> Twist:
+    """geometry_msgs/Twist from a (6,) [linear (m/s), angular (rad/s)] vector."""
+    return Twist(linear=vector3(twist[:3]), angular=vector3(twist[3:]))
+
+
+def twist6_from_msg(msg: Twist) -> ct.Vec:
+    """(6,) [linear, angular] from geometry_msgs/Twist."""
+    return np.concatenate([xyz(msg.linear), xyz(msg.angular)])
+
+
+def _master_state_to_msg(d: ht.MasterState) -> tm.MasterState:
+    msg = tm.MasterState(header=header(d.stamp_ns, MASTER_FRAME), trace=trace_to_msg(d.trace))
+    for i, limb in enumerate(_MASTER_LIMBS):
+        setattr(msg, limb, pose_to_msg(d.poses_master[i]))
+        setattr(msg, f"{limb}_twist", twist6_to_msg(d.twists_master[i]))
+        setattr(msg, f"{limb}_world", pose_to_msg(d.poses_world[i]))
+    msg.odometry = pose_to_msg(d.odometry)
+    msg.walked_distance_m = float(d.walked_distance_m)
+    msg.left_foot_contact, msg.right_foot_contact = (bool(c) for c in d.foot_contact)
+    msg.left_floor_force_n, msg.right_floor_force_n = (float(f) for f in d.floor_force_n)
+    msg.left_floor_height_m, msg.right_floor_height_m = (float(h) for h in d.floor_height_m)
+    return msg
+
+
+def _master_state_from_msg(m: tm.MasterState) -> ht.MasterState:
+    return ht.MasterState(
+        stamp_ns=ns_from_time(m.header.stamp),
+        poses_master=tuple(pose_from_msg(getattr(m, limb)) for limb in _MASTER_LIMBS),
+        twists_master=np.array([twist6_from_msg(getattr(m, f"{limb}_twist"))
+                                for limb in _MASTER_LIMBS]),
+        poses_world=tuple(pose_from_msg(getattr(m, f"{limb}_world")) for limb in _MASTER_LIMBS),
+        odometry=pose_from_msg(m.odometry), walked_distance_m=m.walked_distance_m,
+        foot_contact=(m.left_foot_contact, m.right_foot_contact),
+        floor_force_n=(m.left_floor_force_n, m.right_floor_force_n),
+        floor_height_m=(m.left_floor_height_m, m.right_floor_height_m),
+        trace=trace_from_msg(m.trace),
+    )  # fmt: skip
+
+
+def _thermal_to_msg(d: ht.MotorThermalState) -> tm.MotorThermalState:
+    return tm.MotorThermalState(
+        header=header(d.stamp_ns, MASTER_FRAME), joint_names=list(d.joint_names),
+        winding_temperature_c=np.asarray(d.winding_c, dtype=np.float64),
+        housing_temperature_c=np.asarray(d.housing_c, dtype=np.float64),
+        current_a=np.asarray(d.current_a, dtype=np.float64),
+        torque_limit_nm=np.asarray(d.torque_limit_nm, dtype=np.float64),
+        forced_air=[bool(f) for f in d.forced_air],
+    )  # fmt: skip
+
+
+def _thermal_from_msg(m: tm.MotorThermalState) -> ht.MotorThermalState:
+    return ht.MotorThermalState(
+        stamp_ns=ns_from_time(m.header.stamp), joint_names=tuple(m.joint_names),
+        winding_c=np.array(m.winding_temperature_c, dtype=np.float64),
+        housing_c=np.array(m.housing_temperature_c, dtype=np.float64),
+        current_a=np.array(m.current_a, dtype=np.float64),
+        torque_limit_nm=np.array(m.torque_limit_nm, dtype=np.float64),
+        forced_air=tuple(bool(f) for f in m.forced_air),
+    )  # fmt: skip
+
+
+def _operator_to_msg(d: ht.VirtualOperatorState) -> tm.VirtualOperatorState:
+    return tm.VirtualOperatorState(
+        header=header(d.stamp_ns, MASTER_FRAME), intent=d.intent, limbs=list(_MASTER_LIMBS),
+        felt=[wrench6_to_msg(w) for w in d.felt_wrench],
+        intent_pose=[pose_to_msg(p) for p in d.intent_poses],
+        device_pose=[pose_to_msg(p) for p in d.device_poses],
+        position_deviation_m=np.asarray(d.position_deviation_m, dtype=np.float64),
+        rotation_deviation_rad=np.asarray(d.rotation_deviation_rad, dtype=np.float64),
+    )  # fmt: skip
+
+
+def _operator_from_msg(m: tm.VirtualOperatorState) -> ht.VirtualOperatorState:
+    return ht.VirtualOperatorState(
+        stamp_ns=ns_from_time(m.header.stamp), intent=m.intent,
+        felt_wrench=np.array([wrench6_from_msg(w) for w in m.felt]).reshape(-1, 6),
+        intent_poses=tuple(pose_from_msg(p) for p in m.intent_pose),
+        device_poses=tuple(pose_from_msg(p) for p in m.device_pose),
+        position_deviation_m=np.array(m.position_deviation_m, dtype=np.float64),
+        rotation_deviation_rad=np.array(m.rotation_deviation_rad, dtype=np.float64),
+    )  # fmt: skip
+
+
+_TO_MSG[ht.MasterState] = _master_state_to_msg
+_TO_MSG[ht.MotorThermalState] = _thermal_to_msg
+_TO_MSG[ht.VirtualOperatorState] = _operator_to_msg
+_FROM_MSG[tm.MasterState] = _master_state_from_msg
+_FROM_MSG[tm.MotorThermalState] = _thermal_from_msg
+_FROM_MSG[tm.VirtualOperatorState] = _operator_from_msg
+# === end of the TABLIS master section ===
+
+
+# === slave robot side (issue 4): SlaveSensors, SlaveGroundTruth, StabilizerState ===
+# Added as its own section; the data types live in tablis_teleop.core.stabilizer.types.
+from geometry_msgs.msg import Twist as _SlaveTwist  # noqa: E402
+
+from tablis_teleop.core.stabilizer import types as st  # noqa: E402
+
+
+def _quaternion_msg(q: ct.Vec) -> Quaternion:
+    x, y, z, w = (float(v) for v in q)
+    return Quaternion(x=x, y=y, z=z, w=w)
+
+
+def _quaternion_xyzw(m: Quaternion) -> ct.Vec:
+    return np.array([m.x, m.y, m.z, m.w], dtype=np.float64)
+
+
+def _slave_sensors_to_msg(d: st.SlaveSensors) -> tm.SlaveSensors:
+    msg = tm.SlaveSensors(
+        header=header(d.stamp_ns), trace=trace_to_msg(d.trace), joint_names=list(d.joint_names),
+        positions_rad=np.asarray(d.positions_rad, dtype=np.float64),
+        velocities_radps=np.asarray(d.velocities_radps, dtype=np.float64),
+        efforts_nm=np.asarray(d.efforts_nm, dtype=np.float64),
+        imu_orientation=_quaternion_msg(d.imu.orientation_xyzw),
+        imu_angular_velocity_radps=vector3(d.imu.angular_velocity_radps),
+        imu_linear_acceleration_mps2=vector3(d.imu.linear_acceleration_mps2),
+        zmp_measured=point(d.zmp_measured_m), zmp_measured_valid=bool(d.zmp_measured_valid),
+        command_timeouts=int(d.command_timeouts), rejected_commands=int(d.rejected_commands),
+    )  # fmt: skip
+    for limb in ct.LIMBS:
+        setattr(msg, limb, _limb_wrench_to_msg(getattr(d, limb)))
+    return msg
+
+
+def _slave_sensors_from_msg(m: tm.SlaveSensors) -> st.SlaveSensors:
+    imu = st.ImuSample(_quaternion_xyzw(m.imu_orientation), xyz(m.imu_angular_velocity_radps),
+                       xyz(m.imu_linear_acceleration_mps2))  # fmt: skip
+    return st.SlaveSensors(
+        stamp_ns=ns_from_time(m.header.stamp), joint_names=tuple(m.joint_names),
+        positions_rad=np.array(m.positions_rad, dtype=np.float64),
+        velocities_radps=np.array(m.velocities_radps, dtype=np.float64),
+        efforts_nm=np.array(m.efforts_nm, dtype=np.float64), imu=imu,
+        zmp_measured_m=xyz(m.zmp_measured), zmp_measured_valid=m.zmp_measured_valid,
+        command_timeouts=m.command_timeouts, rejected_commands=m.rejected_commands,
+        trace=trace_from_msg(m.trace),
+        **{limb: _limb_wrench_from_msg(getattr(m, limb)) for limb in ct.LIMBS},
+    )  # fmt: skip
+
+
+def _ground_truth_to_msg(d: st.SlaveGroundTruth) -> tm.SlaveGroundTruth:
+    polygon = Polygon(
+        points=[Point32(x=float(x), y=float(y), z=0.0) for x, y in np.asarray(d.support_polygon_m)]
+    )
+    return tm.SlaveGroundTruth(
+        header=header(d.stamp_ns), base_pose=pose_to_msg(d.base_pose),
+        base_twist=_SlaveTwist(linear=vector3(d.base_linear_velocity_mps),
+                               angular=vector3(d.base_angular_velocity_radps)),
+        com=point(d.com_m), com_velocity=vector3(d.com_velocity_mps), support_polygon=polygon,
+        zmp_margin_m=float(d.zmp_margin_m), torso_tilt_rad=float(d.torso_tilt_rad),
+        fallen=bool(d.fallen), fall_reason=int(d.fall_reason), fall_time_s=float(d.fall_time_s),
+    )  # fmt: skip
+
+
+def _ground_truth_from_msg(m: tm.SlaveGroundTruth) -> st.SlaveGroundTruth:
+    polygon = np.array([[p.x, p.y] for p in m.support_polygon.points], dtype=np.float64)
+    return st.SlaveGroundTruth(
+        stamp_ns=ns_from_time(m.header.stamp), base_pose=pose_from_msg(m.base_pose),
+        base_linear_velocity_mps=xyz(m.base_twist.linear),
+        base_angular_velocity_radps=xyz(m.base_twist.angular), com_m=xyz(m.com),
+        com_velocity_mps=xyz(m.com_velocity), support_polygon_m=polygon.reshape(-1, 2),
+        zmp_margin_m=m.zmp_margin_m, torso_tilt_rad=m.torso_tilt_rad, fallen=m.fallen,
+        fall_reason=st.FallReason(m.fall_reason), fall_time_s=m.fall_time_s,
+    )  # fmt: skip
+
+
+_STABILIZER_POINTS = ("zmp_ref_m", "zmp_desired_m", "zmp_measured_m", "com_ref_m",
+                      "com_measured_m", "dcm_ref_m", "dcm_measured_m")  # fmt: skip
+_STABILIZER_VECTORS = ("com_offset_m", "left_foot_rotation_offset_rad",
+                       "right_foot_rotation_offset_rad")  # fmt: skip
+_STABILIZER_SCALARS = ("left_foot_z_offset_m", "right_foot_z_offset_m", "ik_com_residual_m",
+                       "ik_feet_residual_m", "compute_time_s")  # fmt: skip
+_STABILIZER_COUNTERS = ("rejected_commands", "command_misses", "stale_holds")
+
+
+def _stabilizer_field(name: str) -> str:
+    """Message field of a record field: points drop their ``_m``, vectors keep their unit."""
+    return name.removesuffix("_m") if name in _STABILIZER_POINTS or name == "com_offset_m" else name
+
+
+def _stabilizer_to_msg(d: st.StabilizerStateData) -> tm.StabilizerState:
+    msg = tm.StabilizerState(
+        header=header(d.stamp_ns), trace=trace_to_msg(d.trace), mode=int(d.mode),
+        support=int(d.support), zmp_measured_valid=bool(d.zmp_measured_valid),
+        zmp_error=vector3(d.zmp_error_m), dcm_error=vector3(d.dcm_error_m),
+    )  # fmt: skip
+    for name in _STABILIZER_POINTS:
+        setattr(msg, _stabilizer_field(name), point(getattr(d, name)))
+    for name in _STABILIZER_VECTORS:
+        setattr(msg, _stabilizer_field(name), vector3(getattr(d, name)))
+    for name in _STABILIZER_SCALARS:
+        setattr(msg, name, float(getattr(d, name)))
+    for name in _STABILIZER_COUNTERS:
+        setattr(msg, name, int(getattr(d, name)))
+    return msg
+
+
+def _stabilizer_from_msg(m: tm.StabilizerState) -> st.StabilizerStateData:
+    values: dict[str, Any] = {}
+    for name in _STABILIZER_POINTS + _STABILIZER_VECTORS:
+        values[name] = xyz(getattr(m, _stabilizer_field(name)))
+    for name in _STABILIZER_SCALARS + _STABILIZER_COUNTERS:
+        values[name] = getattr(m, name)
+    return st.StabilizerStateData(
+        stamp_ns=ns_from_time(m.header.stamp), mode=st.StabilizerMode(m.mode),
+        support=st.SupportState(m.support), zmp_measured_valid=m.zmp_measured_valid,
+        trace=trace_from_msg(m.trace), **values,
+    )  # fmt: skip
+
+
+_TO_MSG[st.SlaveSensors] = _slave_sensors_to_msg
+_TO_MSG[st.SlaveGroundTruth] = _ground_truth_to_msg
+_TO_MSG[st.StabilizerStateData] = _stabilizer_to_msg
+_FROM_MSG[tm.SlaveSensors] = _slave_sensors_from_msg
+_FROM_MSG[tm.SlaveGroundTruth] = _ground_truth_from_msg
+_FROM_MSG[tm.StabilizerState] = _stabilizer_from_msg
+# === end of the slave robot section ===

@@ -1,0 +1,284 @@
+"""tablis_sim: TABLIS in PyBullet with a virtual operator riding it (torque control, 1 kHz).
+
+Topics:
+    out  /clock                         rosgraph_msgs/Clock (lockstep mode only)
+    out  /master/joint_states           sensor_msgs/JointState: position (rad), velocity (rad/s),
+                                        effort = applied (clipped) motor torque (N m)
+    out  /master/virtual_operator       VirtualOperatorState: the operator's intent, what it
+                                        feels at each grip/pedal, how far it is pushed off
+                                        (every operator_every steps)
+    in   /master/joint_torque_command   sensor_msgs/JointState: effort = joint torque (N m)
+
+Modes (parameter ``mode``):
+
+* ``lockstep``: the sim owns time. It publishes /clock and the joint state
+  of step k, and steps when the torque command stamped with step k's time
+  arrives — or, once commands have started flowing, after
+  ``step_timeout_s`` of wall time without one (counted). Until the first
+  command the sim waits at t = 0 (republishing its state) for up to
+  ``first_command_timeout_s``. Same result on a slow or a fast machine.
+* ``realtime``: a steady wall-clock timer steps at ``rate_hz`` (catching up at
+  most ``max_catchup_steps`` per tick; late steps counted as deadline misses)
+  with the newest command; stamps are ROS (wall) time.
+
+The operator: the built-in ``intent`` (stand, walk_in_place, walk_forward,
+shake_leg, reach, or ``scenario``: the operator scenario library's
+generator named by ``scenario``; sim/tablis/intents.py) drives hands and
+feet through a human-like impedance (sim/tablis/operator.py), applied on
+grips and pedals.
+
+Parameters: description, armature_rule, mode, rate_hz, step_timeout_s,
+command_hold_s, first_command_timeout_s, max_catchup_steps, intent,
+intent_repeat, scenario, walk_steps, step_length_m, gait_period_s, foot_load_n,
+shake_amplitude_m, operator_every, friction, armature.
+
+Bad input: a command with unknown or missing joints, or a non-finite
+torque, is rejected (counted, throttled warning) and the held command is
+used; a held command older than ``command_hold_s`` (sim time) becomes zero
+torque (a motor-driver watchdog). Torques are clipped to the peak limits.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import JointState
+from tablis_interfaces.msg import VirtualOperatorState as VirtualOperatorStateMsg
+
+from sim.tablis.intents import INTENTS, make_intent
+from sim.tablis.model import ARMATURE_RULES, DEFAULT_DESCRIPTION, home_pose, load_tablis
+from sim.tablis.operator import VirtualOperator
+from sim.tablis.world import TablisWorld, WorldConfig
+from tablis_teleop.conversions import header, ns_from_time, time_from_ns, to_msg
+from tablis_teleop.core.config import param
+from tablis_teleop.core.errors import InputRejected
+from tablis_teleop.nodes.base import RELIABLE_QOS, STREAM_QOS, RejectionCounter, run_node
+from tablis_teleop.nodes.params import declare_params
+
+CLOCK_TOPIC = "/clock"
+JOINT_STATE_TOPIC = "/master/joint_states"
+COMMAND_TOPIC = "/master/joint_torque_command"
+OPERATOR_TOPIC = "/master/virtual_operator"
+
+
+@dataclass(frozen=True)
+class TablisSimConfig:
+    """Parameters of the tablis_sim node."""
+
+    description: str = param(str(DEFAULT_DESCRIPTION), "TABLIS description YAML (path)")
+    armature_rule: str = param(
+        "", "override the description's ('' keeps it)", choices=("", *ARMATURE_RULES)
+    )
+    mode: str = param(
+        "lockstep", "lockstep (sim owns /clock) or realtime", choices=("lockstep", "realtime")
+    )
+    rate_hz: float = param(1000.0, "physics and publish rate (Hz)", lo=100.0, hi=5000.0)
+    step_timeout_s: float = param(
+        0.1, "lockstep: step without a command after this (wall s)", lo=0.001, hi=10.0
+    )
+    command_hold_s: float = param(
+        0.05, "a command older than this (sim s) becomes zero torque", lo=0.0, hi=10.0
+    )
+    first_command_timeout_s: float = param(
+        10.0, "lockstep: wait this long (wall s) at t = 0", lo=0.0, hi=600.0
+    )
+    max_catchup_steps: int = param(5, "realtime: most steps per timer tick", lo=1, hi=100)
+    intent: str = param("stand", "operator intent", choices=INTENTS)
+    intent_repeat: bool = param(False, "restart the intent when it ends")
+    scenario: str = param("walk_forward", "intent 'scenario': operator scenario library generator")
+    walk_steps: int = param(10, "walk intents: number of steps", lo=1, hi=1000)
+    step_length_m: float = param(0.2, "walk_forward: distance per step (m)", lo=0.0, hi=0.5)
+    gait_period_s: float = param(1.6, "walk intents: gait cycle, two steps (s)", lo=0.4, hi=10.0)
+    foot_load_n: float = param(10.0, "how hard a standing foot presses down (N)", lo=0.0, hi=800.0)
+    shake_amplitude_m: float = param(0.06, "shake_leg: amplitude (m)", lo=0.0, hi=0.2)
+    operator_every: int = param(10, "publish VirtualOperatorState every N steps", lo=1, hi=100000)
+    friction: bool = param(True, "joint friction")
+    armature: bool = param(True, "reflected rotor inertia")
+
+
+CONFIG = TablisSimConfig
+
+
+class TablisSimNode(Node):
+    """See module docstring."""
+
+    def __init__(self, **kwargs: object) -> None:
+        super().__init__("tablis_sim", **kwargs)
+        c = declare_params(self, TablisSimConfig).config
+        self.config = c
+        self.tablis = load_tablis(Path(c.description), c.armature_rule or None)
+        self.dt_s = 1.0 / c.rate_hz
+        world_config = WorldConfig(dt_s=self.dt_s, friction=c.friction, armature=c.armature)
+        self.world = TablisWorld(self.tablis, world_config)
+        self.operator = VirtualOperator(self._make_intent())
+        self.joint_names = self.tablis.joint_names
+        self.rejections = RejectionCounter(self, "torque commands")
+        self._held = np.zeros(len(self.joint_names))
+        self._held_t_s = -math.inf
+        self._commands_seen = 0
+        self.step_timeouts = 0
+        self.deadline_misses = 0
+        self._intent_t0_s = 0.0
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._clock_pub = self.create_publisher(ClockMsg, CLOCK_TOPIC, RELIABLE_QOS)
+        self._state_pub = self.create_publisher(JointState, JOINT_STATE_TOPIC, STREAM_QOS)
+        self._operator_pub = self.create_publisher(
+            VirtualOperatorStateMsg, OPERATOR_TOPIC, STREAM_QOS
+        )
+        self.create_subscription(JointState, COMMAND_TOPIC, self._on_command, STREAM_QOS)
+        self._started_wall = time.monotonic()
+        self._waiting_since = time.monotonic()
+        if c.mode == "lockstep":
+            tick = min(c.step_timeout_s / 4.0, 0.05)
+            self.create_timer(tick, self._on_watchdog, clock=self._steady)
+        else:
+            self._steps_due_from = time.monotonic()
+            self.create_timer(self.dt_s, self._on_realtime_tick, clock=self._steady)
+        self._publish_state()
+        self.get_logger().info(
+            f"{c.mode} at {c.rate_hz:.0f} Hz, intent {self.operator.intent.name}, "
+            f"armature {self.tablis.description.armature_rule}"
+        )
+
+    def _make_intent(self):
+        c = self.config
+        home = home_pose(self.tablis)
+        kwargs: dict[str, object] = {}
+        if c.intent.startswith("walk"):
+            kwargs = {
+                "steps": c.walk_steps,
+                "period_s": c.gait_period_s,
+                "foot_load_n": c.foot_load_n,
+            }
+            if c.intent == "walk_forward":
+                kwargs["step_length_m"] = c.step_length_m
+        elif c.intent in ("stand", "reach"):
+            kwargs = {"foot_load_n": c.foot_load_n}
+        elif c.intent == "shake_leg":
+            kwargs = {"amplitude_m": c.shake_amplitude_m}
+        elif c.intent == "scenario":
+            kwargs = {"scenario": c.scenario, "foot_load_n": c.foot_load_n}
+        return make_intent(c.intent, home, **kwargs)
+
+    # --- time and publishing ----------------------------------------------------------
+    def _stamp_ns(self) -> int:
+        if self.config.mode == "lockstep":
+            return round(self.world.t_s * 1e9)
+        return self.get_clock().now().nanoseconds
+
+    def _publish_state(self) -> None:
+        stamp_ns = self._stamp_ns()
+        if self.config.mode == "lockstep":
+            self._clock_pub.publish(ClockMsg(clock=time_from_ns(stamp_ns)))
+        msg = JointState(header=header(stamp_ns, "tablis_base"), name=list(self.joint_names))
+        msg.position = self.world.q_rad.tolist()
+        msg.velocity = self.world.v_radps.tolist()
+        msg.effort = self.world.applied_tau_nm.tolist()
+        self._state_pub.publish(msg)
+        self._current_stamp_ns = stamp_ns
+
+    def _publish_operator(self, stamp_ns: int, ee) -> None:
+        state = self.operator.state(stamp_ns, ee)
+        if state is not None:
+            self._operator_pub.publish(to_msg(state))
+
+    # --- stepping ----------------------------------------------------------------------
+    def _command_now(self) -> np.ndarray:
+        """The held command, or zero torque once it is older than command_hold_s."""
+        if self.world.t_s - self._held_t_s > self.config.command_hold_s:
+            return np.zeros_like(self._held)
+        return self._held
+
+    def _advance(self, tau_nm: np.ndarray) -> None:
+        t_s = self.world.t_s
+        intent = self.operator.intent
+        intent_t = t_s - self._intent_t0_s
+        if self.config.intent_repeat and intent_t >= intent.duration_s:
+            self._intent_t0_s, intent_t = t_s, 0.0
+        ee = self.world.end_effectors()
+        wrenches = self.operator.wrenches(intent_t, ee)
+        if self.world.steps % self.config.operator_every == 0:
+            self._publish_operator(self._stamp_ns(), ee)
+        self.world.step(tau_nm, wrenches)
+        self._publish_state()
+        self._waiting_since = time.monotonic()
+
+    def _on_command(self, msg: JointState) -> None:
+        stamp_ns = ns_from_time(msg.header.stamp)
+        try:
+            tau = self._parse(msg)
+        except InputRejected as exc:
+            self.rejections.reject(exc)
+            tau = None
+        lockstep = self.config.mode == "lockstep"
+        command_t_s = stamp_ns * 1e-9 if lockstep else self.world.t_s
+        if tau is not None and command_t_s >= self._held_t_s:
+            self._commands_seen += 1
+            self._held = tau
+            self._held_t_s = command_t_s
+        if lockstep and stamp_ns == self._current_stamp_ns:
+            self._advance(self._command_now())
+
+    def _parse(self, msg: JointState) -> np.ndarray:
+        names = list(msg.name)
+        if len(msg.effort) != len(names):
+            raise InputRejected("effort", len(msg.effort), f"expected {len(names)} values")
+        lookup = {n: i for i, n in enumerate(names)}
+        missing = [n for n in self.joint_names if n not in lookup]
+        if missing:
+            raise InputRejected("name", missing[:3], "missing joints")
+        tau = np.array([msg.effort[lookup[n]] for n in self.joint_names])
+        if not np.all(np.isfinite(tau)):
+            raise InputRejected("effort", tau.tolist(), "non-finite torque")
+        return tau
+
+    def _on_watchdog(self) -> None:
+        waited = time.monotonic() - self._waiting_since
+        if self._commands_seen == 0:
+            started = time.monotonic() - self._started_wall
+            if started < self.config.first_command_timeout_s:
+                if waited > 0.1:
+                    self._publish_state()  # a late controller still sees step 0
+                    self._waiting_since = time.monotonic()
+                return
+        if waited > self.config.step_timeout_s:
+            self.step_timeouts += 1
+            self.get_logger().warning(
+                f"no torque command for {waited * 1e3:.0f} ms; stepping with the held one "
+                f"({self.step_timeouts} timeouts)",
+                throttle_duration_sec=2.0,
+            )
+            self._advance(self._command_now())
+
+    def _on_realtime_tick(self) -> None:
+        due = int((time.monotonic() - self._steps_due_from) / self.dt_s) - self.world.steps
+        if due <= 0:
+            return
+        if due > 1:
+            self.deadline_misses += due - 1
+        for _ in range(min(due, self.config.max_catchup_steps)):
+            self._advance(self._command_now())
+        if due > self.config.max_catchup_steps:
+            # Too far behind: drop the backlog rather than run faster than real time.
+            self._steps_due_from = time.monotonic() - self.world.steps * self.dt_s
+
+    def destroy_node(self) -> None:
+        """Close PyBullet with the node."""
+        self.world.close()
+        super().destroy_node()
+
+
+def main(args: list[str] | None = None) -> int:
+    """Process entry point."""
+    return run_node(TablisSimNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
