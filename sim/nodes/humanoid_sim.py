@@ -1,0 +1,243 @@
+"""humanoid_sim: the slave humanoid in PyBullet (:class:`sim.world.HumanoidWorld`) as a node.
+
+Run: ``python -m sim.nodes.humanoid_sim`` (orchestrator executable ``sim.nodes.humanoid_sim``).
+
+Topics:
+    out  /clock                  rosgraph_msgs/Clock: sim time t (lockstep only)
+    out  /slave/sensors          SlaveSensors at t, every control period (2 ms)
+    out  /slave/ground_truth     SlaveGroundTruth every ``ground_truth_period_s`` (evaluation only)
+    in   /slave/joint_command    WholeBodyCommand from slave_stabilizer (best effort)
+
+Lockstep (``mode: lockstep``): the sim publishes /clock(t) and sensors(t) and
+waits; when the joint command stamped t arrives it applies it and steps the
+physics to t + control period (2 physics steps of 1 ms), then publishes
+again. If that command has not arrived within ``command_timeout_s`` of wall
+time the sim steps anyway with the newest command it has, counting a
+timeout (``SlaveSensors.command_timeouts``). Until the first command ever
+arrives it does not step but offers the t = 0 sample again every 0.1 s, so a
+run starts when the chain is up. Same result on a slow and a fast machine.
+Realtime (``mode: realtime``): a wall-clock timer steps at the control rate
+with the newest command, stamps are the node's (wall) clock, late ticks are
+counted as ``overruns``.
+
+Parameters: the world (:class:`sim.world.WorldConfig`: robot, scene,
+scene_parameters, physics_dt_s, solver_iterations, sole_collision, pd.*,
+contact thresholds, fall thresholds) plus mode, control_period_s,
+command_timeout_s, ground_truth_period_s.
+
+Bad input: joint commands with unknown joint names, wrong sizes or
+non-finite values are rejected (counted in ``SlaveSensors.rejected_commands``,
+throttled warning); the servos keep the last valid references. A bad scene
+or robot YAML ends the process at start with exit code 2 naming the file and key.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, fields, replace
+
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock as ClockMsg
+from tablis_interfaces.msg import SlaveGroundTruth, SlaveSensors, WholeBodyCommand
+
+from sim.world import HumanoidWorld, WorldConfig
+from tablis_teleop.conversions import append_stage, from_msg, time_from_ns, to_msg
+from tablis_teleop.core.config import param
+from tablis_teleop.core.errors import InputRejected
+from tablis_teleop.nodes.base import STREAM_QOS, RejectionCounter, run_node, wall_ns
+from tablis_teleop.nodes.params import declare_params
+
+SENSORS_TOPIC = "/slave/sensors"
+GROUND_TRUTH_TOPIC = "/slave/ground_truth"
+JOINT_COMMAND_TOPIC = "/slave/joint_command"
+# Before the first joint command, the t = 0 sample is offered again this often (wall, s).
+STARTUP_REPUBLISH_S = 0.1
+CLOCK_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.BEST_EFFORT
+)
+
+
+@dataclass(frozen=True)
+class HumanoidSimConfig(WorldConfig):
+    """Parameters of humanoid_sim: the world's plus the stepping protocol."""
+
+    mode: str = param(
+        "lockstep",
+        "lockstep (step on the command of t) or realtime",
+        choices=("lockstep", "realtime"),
+    )
+    control_period_s: float = param(0.002, "control period = sensor period (s)", lo=0.0005, hi=0.05)
+    command_timeout_s: float = param(
+        0.05, "lockstep: step anyway after this wall time (s)", lo=0.001, hi=10.0
+    )
+    ground_truth_period_s: float = param(
+        0.01, "ground-truth publish period, sim time (s)", lo=0.0005, hi=10.0
+    )
+
+    def world(self) -> WorldConfig:
+        """The :class:`WorldConfig` part."""
+        return WorldConfig(**{f.name: getattr(self, f.name) for f in fields(WorldConfig)})
+
+
+CONFIG = HumanoidSimConfig
+
+
+class HumanoidSimNode(Node):
+    """See module docstring."""
+
+    def __init__(self, **kwargs: object) -> None:
+        super().__init__("humanoid_sim", **kwargs)
+        self.config = declare_params(self, HumanoidSimConfig).config
+        c = self.config
+        self.world = HumanoidWorld(c.world())
+        self.substeps = max(1, round(c.control_period_s / self.world.dt_s))
+        self.rejections = RejectionCounter(self, "joint command")
+        self.timeouts = 0
+        self.overruns = 0
+        self.steps = 0
+        self._have_command = False
+        self._applied_trace: tuple = ()
+        self._applied_received_ns = 0
+        self._last_gt_ns = -(10**18)
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._sensors_pub = self.create_publisher(SlaveSensors, SENSORS_TOPIC, STREAM_QOS)
+        self._truth_pub = self.create_publisher(SlaveGroundTruth, GROUND_TRUTH_TOPIC, STREAM_QOS)
+        self._clock_pub = (
+            self.create_publisher(ClockMsg, "/clock", CLOCK_QOS) if c.mode == "lockstep" else None
+        )
+        self.create_subscription(
+            WholeBodyCommand, JOINT_COMMAND_TOPIC, self._on_command, STREAM_QOS
+        )
+        if c.mode == "lockstep":
+            self._published_at = time.monotonic()
+            self._publish()
+            self.create_timer(0.005, self._on_timeout_check, clock=self._steady)
+        else:
+            self._next_tick = time.monotonic()
+            self.create_timer(c.control_period_s, self._on_realtime_tick, clock=self._steady)
+        self._wall_start = time.monotonic()
+        self.create_timer(5.0, self._log_status, clock=self._steady)
+        self.get_logger().info(
+            f"robot {self.world.robot.config.name} ({len(self.world.joint_names)} joints), scene "
+            f"{self.world.scene.name!r}, {c.mode}, {self.substeps} x {self.world.dt_s * 1e3:g} ms "
+            "physics steps per period"
+        )
+
+    def status(self) -> str:
+        """One line: sim time, real-time factor, counters, fall."""
+        wall = max(time.monotonic() - self._wall_start, 1e-9)
+        fallen = (
+            f"yes at {self.world.ground_truth().fall_time_s:.2f} s" if self.world.fallen else "no"
+        )
+        return (
+            f"sim {self.world.t_s:.2f} s in {wall:.1f} s wall (RTF {self.world.t_s / wall:.2f}), "
+            f"{self.steps} steps, {self.timeouts} timeouts, {self.overruns} overruns, "
+            f"{self.rejections.count} rejected commands, fallen: {fallen}"
+        )
+
+    def _log_status(self) -> None:
+        self.get_logger().info(self.status())
+
+    def destroy_node(self) -> None:
+        """Log the run's summary, then release the physics server."""
+        try:
+            # stdout, not the logger: at SIGINT the context (and /rosout) is already gone.
+            print(f"[INFO] summary: {self.status()}", flush=True)
+        finally:
+            self.world.close()
+            super().destroy_node()
+
+    # ------------------------------------------------------------------ input
+
+    def _on_command(self, msg: WholeBodyCommand) -> None:
+        received_ns = wall_ns()
+        try:
+            command = from_msg(msg)
+            self.world.set_joint_targets(
+                command.positions_rad,
+                command.velocities_radps if len(command.velocities_radps) else None,
+                tuple(command.joint_names),
+            )
+        except (InputRejected, ValueError) as exc:
+            error = (
+                exc if isinstance(exc, InputRejected) else InputRejected("command", "", str(exc))
+            )
+            self.rejections.reject(error)
+            return
+        self._have_command = True
+        self._applied_trace = command.trace
+        self._applied_received_ns = received_ns
+        if self.config.mode == "lockstep" and command.stamp_ns >= self._stamp_ns():
+            self._advance()
+
+    # ------------------------------------------------------------------ stepping
+
+    def _stamp_ns(self) -> int:
+        """Stamp of the current state: sim time (lockstep) or the node clock (realtime)."""
+        if self.config.mode == "lockstep":
+            return self.world.t_ns
+        return self.get_clock().now().nanoseconds
+
+    def _on_timeout_check(self) -> None:
+        waited = time.monotonic() - self._published_at
+        if not self._have_command:
+            # Nobody drives the robot yet: offer t again (subscribers may have joined late)
+            # instead of stepping, so every lockstep run starts at t = 0 with the chain up.
+            if waited >= STARTUP_REPUBLISH_S:
+                self._publish()
+            return
+        if waited >= self.config.command_timeout_s:
+            self.timeouts += 1
+            self._advance()
+
+    def _on_realtime_tick(self) -> None:
+        now = time.monotonic()
+        if now - self._next_tick > self.config.control_period_s:
+            self.overruns += 1
+            self._next_tick = now
+        self._next_tick += self.config.control_period_s
+        self.world.step(self.substeps)
+        self.steps += 1
+        self._publish()
+
+    def _advance(self) -> None:
+        self.world.step(self.substeps)
+        self.steps += 1
+        self._publish()
+
+    def _publish(self) -> None:
+        stamp_ns = self._stamp_ns()
+        if self._clock_pub is not None:
+            self._clock_pub.publish(ClockMsg(clock=time_from_ns(stamp_ns)))
+        sensors = self.world.sensors()
+        trace = append_stage(
+            self._applied_trace, self.get_name(), self._applied_received_ns, wall_ns(), stamp_ns
+        )
+        sensors = replace(
+            sensors,
+            stamp_ns=stamp_ns,
+            trace=trace,
+            command_timeouts=self.timeouts + self.overruns,
+            rejected_commands=self.rejections.count,
+        )
+        self._sensors_pub.publish(to_msg(sensors))
+        self._published_at = time.monotonic()
+        if self.world.t_ns - self._last_gt_ns >= round(self.config.ground_truth_period_s * 1e9):
+            self._last_gt_ns = self.world.t_ns
+            truth = replace(self.world.ground_truth(), stamp_ns=stamp_ns)
+            self._truth_pub.publish(to_msg(truth))
+        if self.world.fallen and self.steps % 500 == 0:
+            self.get_logger().warning(
+                f"the robot has fallen (t = {self.world.t_s:.2f} s)", throttle_duration_sec=5.0
+            )
+
+
+def main(args: list[str] | None = None) -> int:
+    """Process entry point."""
+    return run_node(HumanoidSimNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

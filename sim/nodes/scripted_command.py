@@ -1,0 +1,95 @@
+"""scripted_command: a scripted whole-body command, standing in for the upstream chain.
+
+Run: ``python -m sim.nodes.scripted_command``.
+
+Until operator_tracker → balance_assist → ik_smoother drive the slave, this
+node holds the robot's standing posture (or sways its COM, or takes one
+step: :mod:`sim.motions`) through the same IK + smoother + ZMP-reference
+core as ik_smoother (:class:`~tablis_teleop.core.kinematics.pipeline.IkSmootherPipeline`).
+
+Topics:
+    in   /slave/sensors               SlaveSensors: each sample's stamp t triggers one cycle
+    out  /slave/whole_body_command    WholeBodyCommand stamped t (what the stabilizer waits for)
+
+Parameters: robot, motion.* (:class:`sim.motions.MotionConfig`: name stand | sway | step and
+the motion's sizes), control_period_s.
+
+Bad input: a sensor sample not newer than the previous one is ignored; the
+motion starts at the first sample's time.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+from rclpy.node import Node
+from tablis_interfaces.msg import SlaveSensors, WholeBodyCommand
+
+from sim.motions import MotionConfig, make_motion
+from sim.scenarios import command_from_pipeline
+from tablis_teleop.conversions import append_stage, ns_from_time, to_msg
+from tablis_teleop.core.config import param
+from tablis_teleop.core.kinematics.pipeline import IkSmootherPipeline
+from tablis_teleop.core.kinematics.robot_model import load_robot
+from tablis_teleop.core.kinematics.whole_body_ik import targets_from_posture
+from tablis_teleop.nodes.base import STREAM_QOS, run_node, wall_ns
+from tablis_teleop.nodes.params import declare_params
+
+
+@dataclass(frozen=True)
+class ScriptedCommandConfig:
+    """Parameters of scripted_command."""
+
+    robot: str = param("talos", "robot YAML: config/robots/<name>.yaml or a path")
+    control_period_s: float = param(0.002, "nominal control period (s)", lo=0.0005, hi=0.05)
+    motion: MotionConfig = field(default_factory=MotionConfig)
+
+
+CONFIG = ScriptedCommandConfig
+
+
+class ScriptedCommandNode(Node):
+    """See module docstring."""
+
+    def __init__(self, **kwargs: object) -> None:
+        super().__init__("scripted_command", **kwargs)
+        self.config = declare_params(self, ScriptedCommandConfig).config
+        self.robot = load_robot(self.config.robot)
+        self.pipeline = IkSmootherPipeline(self.robot)
+        self.motion = make_motion(self.config.motion)
+        self.initial = targets_from_posture(self.robot, self.robot.q_initial)
+        self._first_ns: int | None = None
+        self._last_ns: int | None = None
+        self._seq = 0
+        self._pub = self.create_publisher(WholeBodyCommand, "/slave/whole_body_command", STREAM_QOS)
+        self.create_subscription(SlaveSensors, "/slave/sensors", self._on_sensors, STREAM_QOS)
+        self.get_logger().info(f"motion {self.config.motion.name!r} on {self.robot.config.name}")
+
+    def _on_sensors(self, msg: SlaveSensors) -> None:
+        received_ns = wall_ns()
+        stamp_ns = ns_from_time(msg.header.stamp)
+        if self._last_ns is not None and stamp_ns <= self._last_ns:
+            return
+        period = self.config.control_period_s
+        dt = (
+            period
+            if self._last_ns is None
+            else min(max((stamp_ns - self._last_ns) * 1e-9, 0.5 * period), 5.0 * period)
+        )
+        if self._first_ns is None:
+            self._first_ns = stamp_ns
+        self._last_ns = stamp_ns
+        targets = self.motion((stamp_ns - self._first_ns) * 1e-9, self.initial)
+        self._seq += 1
+        command = command_from_pipeline(self.robot, self.pipeline, targets, stamp_ns, self._seq, dt)
+        trace = append_stage((), self.get_name(), received_ns, wall_ns(), stamp_ns)
+        self._pub.publish(to_msg(replace(command, trace=trace)))
+
+
+def main(args: list[str] | None = None) -> int:
+    """Process entry point."""
+    return run_node(ScriptedCommandNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

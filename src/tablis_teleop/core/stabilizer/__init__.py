@@ -1,0 +1,1 @@
+"""Pure stabilizer algorithms (see README design section)."""

@@ -1,0 +1,49 @@
+"""The slave_sim graph through the orchestrator: lockstep sim + stabilizer + standing command."""
+
+from __future__ import annotations
+
+import itertools
+import re
+
+import pytest
+from system_helpers import run_teleop
+
+from tablis_teleop.analysis.bags import read_topics
+
+pytestmark = pytest.mark.slow
+
+SUMMARY = re.compile(
+    r"summary: sim (?P<sim>[\d.]+) s in (?P<wall>[\d.]+) s wall \(RTF (?P<rtf>[\d.]+)\), "
+    r"(?P<steps>\d+) steps, (?P<timeouts>\d+) timeouts, \d+ overruns, (?P<rejected>\d+) rejected "
+    r"commands, fallen: (?P<fallen>\w+)"
+)
+
+
+def test_slave_sim_graph_stands_in_lockstep_and_records(tmp_path):
+    """3 s of sim time (the orchestrator counts lockstep durations in sim time)."""
+    bag = tmp_path / "bag"
+    result = run_teleop(
+        "run", "--graph", "slave_sim", "--duration", "3", "--record", str(bag), timeout_s=240.0
+    )
+    output = result.stdout + result.stderr
+    assert result.returncode == 0, output
+    match = SUMMARY.search(output)
+    assert match, output
+    print(f"\nslave_sim: {match.group(0)}")
+    assert match["fallen"] == "no"
+    assert float(match["sim"]) >= 3.0  # lockstep durations are sim time
+    assert int(match["rejected"]) == 0
+    # The sim waited for (almost) every joint command: a timeout is a 50 ms wall stall.
+    assert int(match["timeouts"]) <= 0.02 * int(match["steps"])
+
+    messages = list(read_topics(bag, ("/slave/ground_truth", "/slave/sensors")))
+    truths = [m for _, topic, _, m in messages if topic == "/slave/ground_truth"]
+    sensors = [m for _, topic, _, m in messages if topic == "/slave/sensors"]
+    assert len(truths) > 50 and len(sensors) > 200
+    assert not any(t.fallen for t in truths)
+    assert min(t.zmp_margin_m for t in truths[5:]) > 0.03
+    stages = [s.stage for s in sensors[-1].trace]
+    assert stages == ["command", "slave_stabilizer", "humanoid_sim"]  # every hop stamped
+    # t = 0 is offered repeatedly until the chain is up; then one control period per sample.
+    stamps = sorted({s.header.stamp.sec * 10**9 + s.header.stamp.nanosec for s in sensors})
+    assert {b - a for a, b in itertools.pairwise(stamps)} == {2_000_000}
