@@ -1,16 +1,23 @@
-"""``teleop demo``: the main job — today the delay-prober graph on two emulated hosts.
+"""``teleop demo``: the main job — the largest graphs that exist, with their results.
 
-Runs ``config/graphs/delay_probe.yaml`` once per link profile (nominal,
-loaded, interference by default), records each run, reads the bags back and
-prints the measured delay table next to the thesis' values, plus a
-delay-over-time figure like thesis Fig 5.4-5.6. As more of the system lands
-this becomes the bilateral two-host scenario (see README).
+1. ``config/graphs/delay_probe.yaml`` on two emulated hosts, once per link
+   profile (nominal, loaded, interference by default): the measured delay
+   table next to the thesis' values and a delay-over-time figure like thesis
+   Fig 5.4-5.6.
+2. ``config/graphs/unilateral.yaml`` (operator tracker -> balance assist ->
+   IK/smoother -> stabilizer -> humanoid sim, lockstep) on the
+   ``walk_forward`` scenario (thesis Fig 3.17): fall, tracking lags against
+   the thesis' 0.6 s COM lag, per-hop latency.
+
+Every run is recorded under ``runs/demo-<time>/``. ``--graph`` runs only one
+of the two. When the bilateral system lands, it becomes the demo (README).
 """
 
 from __future__ import annotations
 
 import os
 import time
+from pathlib import Path
 
 from tablis_teleop.analysis.delay import THESIS_REFERENCE, load_delay_samples, plot_delay_over_time
 from tablis_teleop.core.network.profiles import LinkModel, load_profile
@@ -19,6 +26,7 @@ from tablis_teleop.orchestrator.run import RunOptions, execute, make_plan
 
 DEFAULT_LINKS = ("nominal", "loaded", "interference")
 DEFAULT_GRAPH = "delay_probe"
+UNILATERAL_SCENARIO = "walk_forward"
 
 
 def seed_with_stall(profile_name: str, begin_s: float, end_s: float, min_ms: float = 100.0) -> int:
@@ -52,9 +60,45 @@ def run_demo(links: list[str] | None = None, duration_s: float | None = None,
               "(CAP_NET_ADMIN). Run as root, or try the one-host graph: "
               "./bringup_scripts/teleop run --graph delay_probe_local --duration 10")  # fmt: skip
         return 2
-    links = list(links or DEFAULT_LINKS)
-    duration_s = 15.0 if duration_s is None else duration_s
     out_dir = REPO_ROOT / "runs" / f"demo-{time.strftime('%Y%m%d-%H%M%S')}"
+    code = 0
+    if graph in (None, DEFAULT_GRAPH):
+        code = _delay_part(links, 15.0 if duration_s is None else duration_s, out_dir)
+    if code == 0 and graph in (None, "unilateral"):
+        code = _unilateral_part(out_dir, duration_s)
+    print(f"\nbags and logs: {out_dir}")
+    return code
+
+
+def _unilateral_part(out_dir: Path, duration_s: float | None) -> int:
+    from tablis_teleop.analysis.unilateral import unilateral_metrics
+    from tablis_teleop.benchmarks.unilateral import format_table
+    from tablis_teleop.core.kinematics.robot_model import load_robot
+    from tablis_teleop.orchestrator.graph import load_yaml
+
+    scenario = UNILATERAL_SCENARIO
+    if duration_s is None:
+        duration_s = float(load_yaml(CONFIG_DIR / "scenarios" / f"{scenario}.yaml")["duration_s"])
+    print(
+        f"\n=== unilateral graph, scenario {scenario!r}, {duration_s:g} s of sim time "
+        "(lockstep) ==="
+    )
+    bag = out_dir / f"bag-unilateral-{scenario}"
+    options = RunOptions(graph="unilateral", scenario=scenario, duration_s=duration_s, record=bag,
+                         run_dir=out_dir / "run-unilateral")  # fmt: skip
+    code = execute(make_plan(options))
+    if code != 0:
+        print(f"teleop demo: the unilateral run failed (exit {code}); logs in {out_dir}")
+        return code
+    metrics = unilateral_metrics(bag, load_robot("talos"))
+    print(format_table({scenario: metrics}))
+    return 1 if metrics.get("fall", {}).get("fallen") else 0
+
+
+def _delay_part(links: list[str] | None, duration_s: float, out_dir: Path) -> int:
+    """The delay-prober graph under each link profile, with its table and figure."""
+    links = list(links or DEFAULT_LINKS)
+    graph = DEFAULT_GRAPH
     results = {}
     for link in links:
         print(
@@ -79,7 +123,7 @@ def run_demo(links: list[str] | None = None, duration_s: float | None = None,
         results[link] = load_delay_samples(bag)
     figure = plot_delay_over_time(results, out_dir / "delay_over_time.png")
     print(format_table(results))
-    print(f"\nfigure: {figure}\nbags and logs: {out_dir}")
+    print(f"\nfigure: {figure}")
     return 0
 
 

@@ -47,6 +47,18 @@ def _row(name: str, m: dict) -> str:
             f"{e2e.get('p50_ms', 0.0):7.1f}/{e2e.get('p99_ms', 0.0):.1f}")  # fmt: skip
 
 
+def format_table(results: dict[str, dict]) -> str:
+    """The per-scenario table (lags in s, hand error in mm, foot lift in m, speed in m/s)."""
+    columns = ("COM lag", "COM→rob", "hand lag", "hand mm", "foot lag", "foot z", "hand v")
+    header = f"{'scenario':22s} {'fall':5s} " + " ".join(f"{c:>8s}" for c in columns)
+    header += " e2e ms p50/p99"
+    lines = ["", header, *(_row(name, m) for name, m in results.items())]
+    lines.append("(lags by cross-correlation; COM lag = operator COM -> assisted COM, "
+                 "thesis ≈ 0.6 s;"
+                 " foot z = highest slave foot lift; hand v = peak hand speed)")  # fmt: skip
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Benchmark entry point (see module docstring)."""
     p = argparse.ArgumentParser(
@@ -57,7 +69,7 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     out = args.out or REPO_ROOT / "runs" / f"unilateral-{time.strftime('%Y%m%d-%H%M%S')}"
     robot = load_robot("talos")
-    rows = []
+    results: list[tuple[str, dict]] = []
     code = 0
     for name in args.scenario or SCENARIOS:
         duration_s = float(load_yaml(CONFIG_DIR / "scenarios" / f"{name}.yaml")["duration_s"])
@@ -72,15 +84,9 @@ def main(argv: list[str] | None = None) -> int:
             continue
         metrics = unilateral_metrics(bag, robot)
         (bag / "metrics.json").write_text(json.dumps(metrics, indent=2, default=float))
-        rows.append(_row(name, metrics))
+        results.append((name, metrics))
         code |= int(metrics.get("fall", {}).get("fallen", False))
-    columns = ("COM lag", "COM→rob", "hand lag", "hand mm", "foot lag", "foot z", "hand v")
-    header = f"{'scenario':22s} {'fall':5s} " + " ".join(f"{c:>8s}" for c in columns)
-    header += " e2e ms p50/p99"
-    print("\n" + header)
-    print("\n".join(rows))
-    print("(lags in s by cross-correlation; COM lag = operator COM -> assisted COM, thesis ≈ 0.6 s;"
-          " foot z = highest slave foot lift in m; hand v = peak hand speed in m/s)")  # fmt: skip
+    print(format_table(dict(results)))
     print(f"bags and metrics: {out}")
     return code
 
