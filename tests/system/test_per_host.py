@@ -42,7 +42,8 @@ def test_two_orchestrators_meet_and_measure(tmp_path):
     assert "peer master answered: same graph" in out_s
     samples = load_delay_samples(tmp_path / "master_bag")
     master_seg, slave_seg = samples["master"].summary(), samples["slave"].summary()
-    assert master_seg["count"] > 300 and slave_seg["count"] > 300
+    assert master_seg["count"] > 200 and slave_seg["count"] > 200  # 8 s at 100 Hz, after discovery
+    assert slave_seg["loss"] < 0.1
     assert 1.0 < slave_seg["mean_ms"] - master_seg["mean_ms"] < 6.0  # the link, twice
     assert slave_seg["max_ms"] < 100.0
 

@@ -11,6 +11,7 @@ from tablis_teleop.core.kinematics.robot_model import load_robot
 pytestmark = pytest.mark.slow
 
 
+@pytest.mark.timeout(1800)  # lockstep: ~2 min wall on an idle 2-core machine, far more if loaded
 def test_walk_forward_runs_without_fall_and_tracks(tmp_path):
     bag = tmp_path / "walk"
     # Sim time: 6 s countdown/blend + sway, steps in place and four steps forward.

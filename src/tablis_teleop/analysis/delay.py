@@ -48,7 +48,11 @@ class DelaySamples:
 
 
 def load_delay_samples(bag: Path) -> dict[str, DelaySamples]:
-    """Per-segment probes and loss counts from ``/delay/completed`` and ``/delay/statistics``."""
+    """Per-segment probes and loss counts from ``/delay/completed`` and ``/delay/statistics``.
+
+    Loss is counted from the first statistics window in which the segment's
+    reflector answered, so discovery at start-up is not reported as link loss.
+    """
     times: dict[str, list[float]] = {}
     rtts: dict[str, list[float]] = {}
     sent: dict[str, int] = {}
@@ -61,7 +65,9 @@ def load_delay_samples(bag: Path) -> dict[str, DelaySamples]:
             rtts.setdefault(msg.segment, []).append(
                 (msg.returned_wall_ns - msg.sent_wall_ns) * 1e-9
             )
-        else:
+        elif msg.received > 0 or msg.segment in sent:
+            # Loss counts from the first window in which the segment answered:
+            # before that the reflector was not discovered yet (start-up, not link loss).
             sent[msg.segment] = sent.get(msg.segment, 0) + msg.sent
             lost[msg.segment] = lost.get(msg.segment, 0) + msg.lost
     out = {}
