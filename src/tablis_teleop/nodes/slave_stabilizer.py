@@ -96,6 +96,7 @@ class SlaveStabilizerNode(Node):
         self.command_misses = 0
         self.cycles = 0
         self._pending: tuple[SensorsData, int] | None = None  # (sensors, received wall ns)
+        self._command_received_ns = 0
         self._wait_deadline = 0.0
         self._last_stamp_ns: int | None = None
         self._last_output: WholeBodyCommand | None = None
@@ -117,6 +118,7 @@ class SlaveStabilizerNode(Node):
         )
 
     def _on_command(self, msg: WholeBodyCommand) -> None:
+        self._command_received_ns = wall_ns()
         try:
             self.guard.accept(from_msg(msg))
         except InputRejected as exc:
@@ -177,6 +179,10 @@ class SlaveStabilizerNode(Node):
         self._last_stamp_ns = sensors.stamp_ns
         self.cycles += 1
         trace = effective.source.trace if effective.source is not None else ()
+        if effective.source is not None and effective.source.stamp_ns == sensors.stamp_ns:
+            # The stage starts when the last of its two inputs arrived, so the
+            # IK -> stabilizer hop reads the command's transport time.
+            received_ns = max(received_ns, self._command_received_ns)
         trace = append_stage(trace, self.get_name(), received_ns, wall_ns(), sensors.stamp_ns)
         command = ct.WholeBodyCommand(
             stamp_ns=sensors.stamp_ns,
