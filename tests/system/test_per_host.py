@@ -32,7 +32,8 @@ def _start(net, host, *args, **env):
 def test_two_orchestrators_meet_and_measure(tmp_path):
     profile = load_profile(CONFIG_DIR / "netem" / "nominal.yaml")
     with EmulatedHosts("ph1", HOSTS, profile, seed=0) as net:
-        slave = _start(net, "slave", "--duration", "8", "--record", str(tmp_path / "slave_bag"))
+        # The slave side outlives the master's 8 s, so every probe has a reflector to answer it.
+        slave = _start(net, "slave", "--duration", "16", "--record", str(tmp_path / "slave_bag"))
         master = _start(net, "master", "--duration", "8", "--record", str(tmp_path / "master_bag"))
         out_m, _ = master.communicate(timeout=120)
         out_s, _ = slave.communicate(timeout=120)
