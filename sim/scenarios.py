@@ -37,7 +37,7 @@ from tablis_teleop.core.kinematics.robot_model import RobotModel, load_robot
 from tablis_teleop.core.kinematics.whole_body_ik import IkTargets, targets_from_posture
 from tablis_teleop.core.stabilizer.command_guard import CommandGuard, CommandGuardConfig
 from tablis_teleop.core.stabilizer.stabilizer import Stabilizer, StabilizerConfig
-from tablis_teleop.core.types import Pose, WholeBodyCommand
+from tablis_teleop.core.types import WholeBodyCommand
 
 CONTROL_PERIOD_S = 0.002
 
@@ -51,18 +51,7 @@ def command_from_pipeline(
     dt: float,
 ) -> WholeBodyCommand:
     """One ik_smoother cycle: targets → :class:`~tablis_teleop.core.types.WholeBodyCommand`."""
-    out = pipeline.step(targets, dt)
-    q = out.q
-    return WholeBodyCommand(
-        stamp_ns=stamp_ns,
-        seq=seq,
-        joint_names=robot.joint_names,
-        positions_rad=q[7:],
-        velocities_radps=out.v[6:],
-        base_pose=Pose.of(q[:3], q[3:7]),
-        com_ref_m=out.reference.com_position_m,
-        zmp_ref_m=out.reference.zmp_position_m,
-    )
+    return pipeline.step(targets, dt).command(robot.joint_names, stamp_ns, seq)
 
 
 @dataclass

@@ -40,6 +40,19 @@ def wall_ns() -> int:
     return time.time_ns()
 
 
+def clamped_dt_s(stamp_ns: int, last_stamp_ns: int | None, period_s: float,
+                 max_periods: float = 5.0) -> float:  # fmt: skip
+    """Cycle length from consecutive input stamps, within [0.5, max_periods] periods.
+
+    The first cycle (no previous stamp) is one period. Clamping keeps a dropped
+    sample or a stamp jump from feeding a huge or zero dt to a core.
+    """
+    if last_stamp_ns is None:
+        return period_s
+    dt_s = (stamp_ns - last_stamp_ns) * 1e-9
+    return min(max(dt_s, 0.5 * period_s), max_periods * period_s)
+
+
 class RejectionCounter:
     """Counts rejected inputs per reason and logs them at most once per period."""
 

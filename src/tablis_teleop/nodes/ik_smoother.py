@@ -37,7 +37,6 @@ from tablis_teleop.conversions import (
     append_stage,
     from_msg,
     header,
-    ns_from_time,
     to_msg,
     trace_to_msg,
 )
@@ -48,7 +47,13 @@ from tablis_teleop.core.kinematics.pipeline import IkSmootherPipeline, PipelineC
 from tablis_teleop.core.kinematics.robot_model import load_robot
 from tablis_teleop.core.kinematics.smoother import SmootherConfig
 from tablis_teleop.core.kinematics.whole_body_ik import IkConfig, ik_targets_from_whole_body_targets
-from tablis_teleop.nodes.base import STREAM_QOS, RejectionCounter, run_node, wall_ns
+from tablis_teleop.nodes.base import (
+    STREAM_QOS,
+    RejectionCounter,
+    clamped_dt_s,
+    run_node,
+    wall_ns,
+)
 from tablis_teleop.nodes.params import declare_params
 
 TARGETS_TOPIC = "/slave/assisted_targets"
@@ -98,23 +103,25 @@ class IkSmootherNode(Node):
             f"{c.iterations_per_cycle} LM iteration(s) per cycle"
         )
 
-    def _dt_s(self, stamp_ns: int) -> float:
-        period_s = 1.0 / self.config.rate_hz
-        if self._last_stamp_ns is None:
-            return period_s
-        dt_s = (stamp_ns - self._last_stamp_ns) * 1e-9
-        return min(max(dt_s, 0.5 * period_s), self.config.max_dt_periods * period_s)
-
     def _on_targets(self, msg: WholeBodyTargets) -> None:
         received_ns = wall_ns()
-        stamp_ns = ns_from_time(msg.header.stamp)
-        trace = tuple(from_msg(msg).trace)
+        data = from_msg(msg)
+        stamp_ns, trace = data.stamp_ns, data.trace
         t0 = time.perf_counter()
         try:
             if self._last_stamp_ns is not None and stamp_ns <= self._last_stamp_ns:
                 raise InputRejected("header.stamp", stamp_ns, "not newer than the previous sample")
-            targets = ik_targets_from_whole_body_targets(from_msg(msg).validated())
-            out = self.pipeline.step(targets, self._dt_s(stamp_ns), self.config.floor_height_m)
+            targets = ik_targets_from_whole_body_targets(data.validated())
+            out = self.pipeline.step(
+                targets,
+                clamped_dt_s(
+                    stamp_ns,
+                    self._last_stamp_ns,
+                    1.0 / self.config.rate_hz,
+                    self.config.max_dt_periods,
+                ),
+                self.config.floor_height_m,
+            )
         except InputRejected as exc:
             self.rejections.reject(exc)
             if self._last_command is not None and stamp_ns > (self._last_stamp_ns or 0):
@@ -122,14 +129,7 @@ class IkSmootherNode(Node):
             return
         compute_s = time.perf_counter() - t0
         self._last_stamp_ns = stamp_ns
-        q = out.q
-        command = ct.WholeBodyCommand(
-            stamp_ns=stamp_ns, seq=self._seq,
-            joint_names=self.robot.joint_names, positions_rad=q[7:], velocities_radps=out.v[6:],
-            base_pose=ct.Pose.of(q[:3], q[3:7]),
-            com_ref_m=out.reference.com_position_m, zmp_ref_m=out.reference.zmp_position_m,
-            trace=trace,
-        )  # fmt: skip
+        command = out.command(self.robot.joint_names, stamp_ns, self._seq, trace)
         self._last_command = command
         self._publish(command, received_ns)
         self._publish_state(stamp_ns, out, compute_s, received_ns, trace)

@@ -50,7 +50,13 @@ from tablis_teleop.core.kinematics.robot_model import load_robot
 from tablis_teleop.core.stabilizer.command_guard import CommandGuard, CommandGuardConfig
 from tablis_teleop.core.stabilizer.stabilizer import Stabilizer, StabilizerConfig
 from tablis_teleop.core.stabilizer.types import SlaveSensors as SensorsData
-from tablis_teleop.nodes.base import STREAM_QOS, RejectionCounter, run_node, wall_ns
+from tablis_teleop.nodes.base import (
+    STREAM_QOS,
+    RejectionCounter,
+    clamped_dt_s,
+    run_node,
+    wall_ns,
+)
 from tablis_teleop.nodes.params import declare_params
 from tablis_teleop.nodes.probe_reflector import ProbeReflector
 
@@ -151,13 +157,6 @@ class SlaveStabilizerNode(Node):
         if self._pending is not None and time.monotonic() >= self._wait_deadline:
             self._run(*self._pending, missed=True)
 
-    def _dt_s(self, stamp_ns: int) -> float:
-        period = self.config.control_period_s
-        if self._last_stamp_ns is None:
-            return period
-        dt = (stamp_ns - self._last_stamp_ns) * 1e-9
-        return min(max(dt, 0.5 * period), 5.0 * period)
-
     def _run(self, sensors: SensorsData, received_ns: int, missed: bool) -> None:
         self._pending = None
         if self._last_stamp_ns is not None and sensors.stamp_ns <= self._last_stamp_ns:
@@ -166,7 +165,7 @@ class SlaveStabilizerNode(Node):
                 self._cmd_pub.publish(self._last_output)
             return
         self.command_misses += int(missed)
-        dt = self._dt_s(sensors.stamp_ns)
+        dt = clamped_dt_s(sensors.stamp_ns, self._last_stamp_ns, self.config.control_period_s)
         start = time.perf_counter()
         contacts = (sensors.left_foot.in_contact, sensors.right_foot.in_contact)
         effective = self.guard.effective(sensors.stamp_ns, dt, contacts)

@@ -27,6 +27,7 @@ from tablis_teleop.core.kinematics.zmp_reference import (
     ZmpReferenceConfig,
     ZmpReferenceGenerator,
 )
+from tablis_teleop.core.types import Pose, StageStamp, WholeBodyCommand
 
 Vec = np.ndarray
 
@@ -58,6 +59,17 @@ class PipelineOutput:
     reference: ZmpReference
     ik: IkResult
     spline_duration_s: float
+
+    def command(self, joint_names: tuple[str, ...], stamp_ns: int, seq: int,
+                trace: tuple[StageStamp, ...] = ()) -> WholeBodyCommand:  # fmt: skip
+        """The whole-body command ``ik_smoother`` publishes for this cycle."""
+        q = self.q
+        return WholeBodyCommand(
+            stamp_ns=stamp_ns, seq=seq, joint_names=joint_names,
+            positions_rad=q[7:], velocities_radps=self.v[6:], base_pose=Pose.of(q[:3], q[3:7]),
+            com_ref_m=self.reference.com_position_m, zmp_ref_m=self.reference.zmp_position_m,
+            trace=trace,
+        )  # fmt: skip
 
 
 class IkSmootherPipeline:
