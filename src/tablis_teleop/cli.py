@@ -3,6 +3,7 @@
     teleop run --graph NAME [--link PROFILE] [--duration S] [--record BAG]
                [--set NODE.KEY=VALUE ...] [--robot R] [--scenario S] [--dry-run]
     teleop demo [--link PROFILE ...] [--duration S]
+    teleop analyze BAG [--out DIR]       # metrics.json + figures + report.html
     teleop bench NAME [ARGS...]          # tablis_teleop.benchmarks.NAME
     teleop graphs                        # list the graphs in config/graphs
 
@@ -89,6 +90,25 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return run_demo(links=args.link or None, duration_s=args.duration_s, graph=args.graph)
 
 
+def cmd_analyze(args: argparse.Namespace) -> int:
+    """``teleop analyze BAG``: metrics, figures and the HTML report of a recording."""
+    from tablis_teleop.analysis.bags import BagError
+    from tablis_teleop.analysis.report import analyze
+
+    try:
+        result = analyze(args.bag, args.out)
+    except BagError as exc:
+        print(f"teleop analyze: {exc}", file=sys.stderr)
+        return 2
+    for warning in result.warnings:
+        print(f"teleop analyze: warning: {warning}", file=sys.stderr)
+    for fig in result.figures:
+        if fig.skipped:
+            print(f"teleop analyze: skipped figure {fig.spec.name}: {fig.skipped}", file=sys.stderr)
+    print(result.report.resolve())
+    return 0
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     """``teleop bench NAME ...``."""
     try:
@@ -128,6 +148,10 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--duration", type=float, default=None, dest="duration_s")
     demo.add_argument("--graph", default=None, help="graph to run (default: the largest)")
     demo.set_defaults(func=cmd_demo)
+    analyze = sub.add_parser("analyze", help="metrics, figures and an HTML report of a bag")
+    analyze.add_argument("bag", type=Path, help="recording (teleop run --record BAG)")
+    analyze.add_argument("--out", type=Path, help="output directory (default: BAG/analysis)")
+    analyze.set_defaults(func=cmd_analyze)
     bench = sub.add_parser("bench", help="run a benchmark command")
     bench.add_argument("name")
     bench.add_argument("rest", nargs=argparse.REMAINDER)

@@ -24,16 +24,29 @@ class BagError(TeleopError):
 
 
 def host_bags(path: Path) -> dict[str, Path]:
-    """Host name -> rosbag2 directory for a run directory (or a single bag)."""
+    """Host name -> rosbag2 directory for a run directory (or a single bag).
+
+    A directory counts as a bag when it holds ``metadata.yaml`` or, for a
+    writer killed before closing, at least one ``*.mcap`` file.
+    """
     path = Path(path)
     if not path.exists():
         raise BagError(f"{path}: no such bag or run directory")
-    if (path / "metadata.yaml").is_file():
+    if not path.is_dir():
+        raise BagError(f"{path}: not a directory (give the bag or run directory)")
+    if _is_bag(path):
         return {path.name: path}
-    bags = {p.name: p for p in sorted(path.iterdir()) if (p / "metadata.yaml").is_file()}
+    bags = {p.name: p for p in sorted(path.iterdir()) if p.is_dir() and _is_bag(p)}
     if not bags:
-        raise BagError(f"{path}: no rosbag2 bag (metadata.yaml) in it or its sub-directories")
+        raise BagError(
+            f"{path}: no rosbag2 bag (metadata.yaml or *.mcap) in it or its sub-directories"
+        )
     return bags
+
+
+def _is_bag(path: Path) -> bool:
+    # A recording killed before it closed has its MCAP file but no metadata.yaml.
+    return (path / "metadata.yaml").is_file() or any(path.glob("*.mcap"))
 
 
 def read_topics(
@@ -43,32 +56,56 @@ def read_topics(
 
     A bag whose writer was killed (no MCAP summary, last chunk cut) is read
     sequentially up to its last complete chunk; a line saying so is appended
-    to ``warnings`` instead of raising.
+    to ``warnings`` instead of raising. A message that does not deserialize
+    with the project's message definitions is skipped and counted the same way.
     """
     store = project_typestore()
     for host, bag in host_bags(path).items():
+        bad: dict[str, int] = {}
         try:
-            with AnyReader([bag], default_typestore=store) as reader:
-                connections = [c for c in reader.connections if c.topic in topics]
-                if not connections:
-                    continue  # (an empty list would mean "every connection" to rosbags)
-                for conn, stamp_ns, raw in reader.messages(connections=connections):
-                    yield host, conn.topic, stamp_ns, reader.deserialize(raw, conn.msgtype)
+            if not (bag / "metadata.yaml").is_file():
+                raise AnyReaderError("no metadata.yaml: the writer did not close")
+            reader = AnyReader([bag], default_typestore=store)
+            reader.open()
         except AnyReaderError as exc:
             count = 0
-            for topic, stamp_ns, msg in _read_truncated(bag, topics, store):
+            for topic, stamp_ns, msg in _read_truncated(bag, topics, store, bad):
                 count += 1
                 yield host, topic, stamp_ns, msg
             if warnings is not None:
                 warnings.append(f"{bag}: incomplete bag ({exc}); read {count} messages up to "
                                 "its last complete chunk")  # fmt: skip
+        else:
+            try:
+                yield from _read_complete(reader, host, topics, bad)
+            finally:
+                reader.close()
+        if bad and warnings is not None:
+            warnings.append(f"{bag}: skipped messages that do not deserialize: "
+                            + ", ".join(f"{t} ({n})" for t, n in sorted(bad.items())))  # fmt: skip
+
+
+def _read_complete(
+    reader: AnyReader, host: str, topics: tuple[str, ...], bad: dict[str, int]
+) -> Iterator[tuple[str, str, int, Any]]:
+    connections = [c for c in reader.connections if c.topic in topics]
+    if not connections:
+        return  # (an empty list would mean "every connection" to rosbags)
+    for conn, stamp_ns, raw in reader.messages(connections=connections):
+        try:
+            msg = reader.deserialize(raw, conn.msgtype)
+        except AnyReaderError:
+            bad[conn.topic] = bad.get(conn.topic, 0) + 1
+            continue
+        yield host, conn.topic, stamp_ns, msg
 
 
 def _read_truncated(
-    bag: Path, topics: tuple[str, ...], store: Any
+    bag: Path, topics: tuple[str, ...], store: Any, bad: dict[str, int]
 ) -> Iterator[tuple[str, int, Any]]:
     from mcap.exceptions import McapError
     from mcap.reader import NonSeekingReader
+    from rosbags.serde import SerdeError
 
     for mcap_file in sorted(bag.glob("*.mcap")):
         with mcap_file.open("rb") as stream:
@@ -79,10 +116,11 @@ def _read_truncated(
                 ):
                     if schema is None:
                         continue
-                    yield (
-                        channel.topic,
-                        message.log_time,
-                        store.deserialize_cdr(message.data, schema.name),
-                    )
+                    try:
+                        msg = store.deserialize_cdr(message.data, schema.name)
+                    except SerdeError:
+                        bad[channel.topic] = bad.get(channel.topic, 0) + 1
+                        continue
+                    yield channel.topic, message.log_time, msg
             except (McapError, EOFError, ValueError, struct_error):
                 continue

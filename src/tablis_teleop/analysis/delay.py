@@ -6,8 +6,10 @@ nominal, a loaded and an interfered Wi-Fi link).
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -47,18 +49,26 @@ class DelaySamples:
                 "loss": (self.lost / due) if due else 0.0}  # fmt: skip
 
 
+DELAY_TOPICS = ("/delay/completed", "/delay/statistics")
+
+
 def load_delay_samples(bag: Path) -> dict[str, DelaySamples]:
     """Per-segment probes and loss counts from ``/delay/completed`` and ``/delay/statistics``.
 
     Loss is counted from the first statistics window in which the segment's
     reflector answered, so discovery at start-up is not reported as link loss.
     """
+    return delay_samples((topic, msg) for _h, topic, _s, msg in read_topics(bag, DELAY_TOPICS))
+
+
+def delay_samples(messages: Iterable[tuple[str, Any]]) -> dict[str, DelaySamples]:
+    """:func:`load_delay_samples` on already read ``(topic, message)`` pairs, in log order."""
     times: dict[str, list[float]] = {}
     rtts: dict[str, list[float]] = {}
     sent: dict[str, int] = {}
     lost: dict[str, int] = {}
     t0 = None
-    for _host, topic, _stamp, msg in read_topics(bag, ("/delay/completed", "/delay/statistics")):
+    for topic, msg in messages:
         if topic == "/delay/completed":
             t0 = msg.sent_wall_ns if t0 is None else min(t0, msg.sent_wall_ns)
             times.setdefault(msg.segment, []).append(msg.sent_wall_ns)
