@@ -6,6 +6,9 @@ Topics:
     out  /clock                  rosgraph_msgs/Clock: sim time t (lockstep only)
     out  /slave/sensors          SlaveSensors at t, every control period (2 ms)
     out  /slave/ground_truth     SlaveGroundTruth every ``ground_truth_period_s`` (evaluation only)
+    out  /slave/limb_wrenches    LimbWrenches: the four wrenches of the sensor sample (same stamp
+                                 and trace), every ``limb_wrenches_decimation``-th sample
+                                 (default every control period); the force feedback to the master
     in   /slave/joint_command    WholeBodyCommand from slave_stabilizer (best effort)
 
 Lockstep (``mode: lockstep``): the sim publishes /clock(t) and sensors(t) and
@@ -23,7 +26,7 @@ counted as ``overruns``.
 Parameters: the world (:class:`sim.world.WorldConfig`: robot, scene,
 scene_parameters, physics_dt_s, solver_iterations, sole_collision, pd.*,
 contact thresholds, fall thresholds) plus mode, control_period_s,
-command_timeout_s, ground_truth_period_s.
+command_timeout_s, ground_truth_period_s, limb_wrenches_decimation.
 
 Bad input: joint commands with unknown joint names, wrong sizes or
 non-finite values are rejected (counted in ``SlaveSensors.rejected_commands``,
@@ -40,7 +43,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
-from tablis_interfaces.msg import SlaveGroundTruth, SlaveSensors, WholeBodyCommand
+from tablis_interfaces.msg import LimbWrenches, SlaveGroundTruth, SlaveSensors, WholeBodyCommand
 
 from sim.world import HumanoidWorld, WorldConfig
 from tablis_teleop.conversions import append_stage, from_msg, time_from_ns, to_msg
@@ -51,6 +54,7 @@ from tablis_teleop.nodes.params import declare_params
 
 SENSORS_TOPIC = "/slave/sensors"
 GROUND_TRUTH_TOPIC = "/slave/ground_truth"
+LIMB_WRENCHES_TOPIC = "/slave/limb_wrenches"
 JOINT_COMMAND_TOPIC = "/slave/joint_command"
 # Before the first joint command, the t = 0 sample is offered again this often (wall, s).
 STARTUP_REPUBLISH_S = 0.1
@@ -74,6 +78,9 @@ class HumanoidSimConfig(WorldConfig):
     )
     ground_truth_period_s: float = param(
         0.01, "ground-truth publish period, sim time (s)", lo=0.0005, hi=10.0
+    )
+    limb_wrenches_decimation: int = param(
+        1, "publish /slave/limb_wrenches every N-th sensor sample", lo=1, hi=10000
     )
 
     def world(self) -> WorldConfig:
@@ -104,6 +111,7 @@ class HumanoidSimNode(Node):
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._sensors_pub = self.create_publisher(SlaveSensors, SENSORS_TOPIC, STREAM_QOS)
         self._truth_pub = self.create_publisher(SlaveGroundTruth, GROUND_TRUTH_TOPIC, STREAM_QOS)
+        self._wrenches_pub = self.create_publisher(LimbWrenches, LIMB_WRENCHES_TOPIC, STREAM_QOS)
         self._clock_pub = (
             self.create_publisher(ClockMsg, "/clock", CLOCK_QOS) if c.mode == "lockstep" else None
         )
@@ -223,6 +231,8 @@ class HumanoidSimNode(Node):
             rejected_commands=self.rejections.count,
         )
         self._sensors_pub.publish(to_msg(sensors))
+        if self.steps % self.config.limb_wrenches_decimation == 0:
+            self._wrenches_pub.publish(to_msg(sensors.limb_wrenches()))
         self._published_at = time.monotonic()
         if self.world.t_ns - self._last_gt_ns >= round(self.config.ground_truth_period_s * 1e9):
             self._last_gt_ns = self.world.t_ns

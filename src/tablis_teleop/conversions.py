@@ -608,3 +608,28 @@ _FROM_MSG[tm.SlaveSensors] = _slave_sensors_from_msg
 _FROM_MSG[tm.SlaveGroundTruth] = _ground_truth_from_msg
 _FROM_MSG[tm.StabilizerState] = _stabilizer_from_msg
 # === end of the slave robot section ===
+
+
+# === teleoperation mode (issue 8): TeleopMode ===
+# Added as its own section; the data type lives in tablis_teleop.core.types.
+def _teleop_mode_to_msg(d: ct.TeleopMode) -> tm.TeleopMode:
+    return tm.TeleopMode(
+        header=header(d.stamp_ns), state=int(d.state), dual_arm=bool(d.dual_arm),
+        unknown_terrain=bool(d.unknown_terrain), reason=str(d.reason),
+        last_request_refused=bool(d.last_request_refused),
+        accepted_changes=int(d.accepted_changes), refused_requests=int(d.refused_requests),
+    )  # fmt: skip
+
+
+def _teleop_mode_from_msg(m: tm.TeleopMode) -> ct.TeleopMode:
+    return ct.TeleopMode(
+        stamp_ns=ns_from_time(m.header.stamp), state=ct.TeleopState(m.state),
+        dual_arm=m.dual_arm, unknown_terrain=m.unknown_terrain, reason=m.reason,
+        last_request_refused=m.last_request_refused, accepted_changes=m.accepted_changes,
+        refused_requests=m.refused_requests,
+    )  # fmt: skip
+
+
+_TO_MSG[ct.TeleopMode] = _teleop_mode_to_msg
+_FROM_MSG[tm.TeleopMode] = _teleop_mode_from_msg
+# === end of the teleoperation mode section ===

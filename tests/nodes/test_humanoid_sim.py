@@ -6,13 +6,13 @@ import numpy as np
 import pytest
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
-from tablis_interfaces.msg import SlaveGroundTruth, SlaveSensors, WholeBodyCommand
+from tablis_interfaces.msg import LimbWrenches, SlaveGroundTruth, SlaveSensors, WholeBodyCommand
 
 from sim.nodes.humanoid_sim import CLOCK_QOS, HumanoidSimNode
-from tablis_teleop.conversions import ns_from_time, to_msg
+from tablis_teleop.conversions import from_msg, ns_from_time, to_msg
 from tablis_teleop.core.errors import ConfigError
 from tablis_teleop.core.kinematics.robot_model import load_robot
-from tablis_teleop.core.types import Pose
+from tablis_teleop.core.types import LIMBS, Pose
 from tablis_teleop.core.types import WholeBodyCommand as CommandData
 from tablis_teleop.nodes.base import STREAM_QOS
 
@@ -43,6 +43,7 @@ def setup(ros, **params):
         "sensors": ros.collect(SlaveSensors, "/slave/sensors", STREAM_QOS),
         "truth": ros.collect(SlaveGroundTruth, "/slave/ground_truth", STREAM_QOS),
         "clock": ros.collect(Clock, "/clock", CLOCK_QOS),
+        "wrenches": ros.collect(LimbWrenches, "/slave/limb_wrenches", STREAM_QOS),
         "command": ros.publisher(WholeBodyCommand, "/slave/joint_command", STREAM_QOS),
     }
     return node, io
@@ -113,3 +114,46 @@ def test_a_bad_scene_fails_at_start(ros):
     with pytest.raises(ConfigError) as info:
         ros.add(HumanoidSimNode, parameter_overrides=[Parameter("scene", value="nope")])
     assert "no such scene" in str(info.value)
+
+
+def step_lockstep(ros, node, io, robot, n_steps):
+    for _ in range(n_steps):
+        t = node.world.t_ns
+        io["command"].publish(joint_command(robot, t))
+        assert ros.spin_until(lambda t=t: node.world.t_ns > t, timeout_s=3.0)
+
+
+def test_limb_wrenches_stream_matches_the_sensor_samples(ros, robot):
+    node, io = setup(ros, command_timeout_s=5.0)
+    assert ros.spin_until(lambda: io["sensors"] and io["wrenches"], timeout_s=10.0)
+    step_lockstep(ros, node, io, robot, 20)
+    final = node.world.t_ns
+    assert ros.spin_until(lambda: stamps(io["wrenches"])[-1] == final, timeout_s=2.0)
+    sensors = {ns_from_time(m.header.stamp): from_msg(m) for m in io["sensors"]}
+    matched = 0
+    for msg in io["wrenches"]:
+        data = from_msg(msg)
+        sample = sensors.get(data.stamp_ns)
+        if sample is None:
+            continue  # best effort: this sample's sensors message was not kept
+        matched += 1
+        for limb in LIMBS:
+            ours, theirs = getattr(data, limb), getattr(sample, limb)
+            for name in ("force_local_n", "torque_local_nm", "force_world_n", "torque_world_nm"):
+                assert np.all(np.isfinite(getattr(ours, name)))
+                np.testing.assert_array_equal(getattr(ours, name), getattr(theirs, name))
+            assert ours.in_contact == theirs.in_contact
+        assert data.trace == sample.trace
+        assert data.trace[-1].stage == "humanoid_sim"
+    assert matched >= 15
+    last = from_msg(io["wrenches"][-1])
+    standing = last.left_foot.force_world_n[2] + last.right_foot.force_world_n[2]
+    assert standing > 0.5 * robot.mass_kg * 9.81  # the feet carry the robot
+
+
+def test_limb_wrenches_decimation(ros, robot):
+    node, io = setup(ros, command_timeout_s=5.0, limb_wrenches_decimation=5)
+    assert ros.spin_until(lambda: io["sensors"], timeout_s=10.0)
+    step_lockstep(ros, node, io, robot, 12)
+    assert ros.spin_until(lambda: stamps(io["wrenches"])[-1] == 10 * 2 * MS, timeout_s=2.0)
+    assert set(stamps(io["wrenches"])) == {0, 5 * 2 * MS, 10 * 2 * MS}

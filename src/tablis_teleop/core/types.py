@@ -279,3 +279,27 @@ class HapticState:
         "tau_feedback_nm",
         "tau_total_nm",
     )
+
+
+# === teleoperation mode (issue 8): /teleop/mode, see core/modes.py ===
+class TeleopState(IntEnum):
+    """Exclusive teleoperation states (``TeleopMode.*`` / ``SetTeleopMode.*`` constants)."""
+
+    IDLE = 0
+    SYNC = 1
+    HOLD = 4
+    ESTOP = 5
+
+
+@dataclass(frozen=True)
+class TeleopMode:
+    """The slave side's current mode: state, options, and why it is so."""
+
+    stamp_ns: int
+    state: TeleopState
+    dual_arm: bool
+    unknown_terrain: bool
+    reason: str = ""
+    last_request_refused: bool = False
+    accepted_changes: int = 0
+    refused_requests: int = 0

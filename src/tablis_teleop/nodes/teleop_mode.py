@@ -1,0 +1,185 @@
+"""teleop_mode: the slave side's mode manager (IDLE / SYNC / HOLD / ESTOP + options).
+
+Run: ``python -m tablis_teleop.nodes.teleop_mode``.
+
+Topics and services:
+    srv  /teleop/set_mode   tablis_interfaces/srv/SetTeleopMode: request a state or switch an
+                            option (DUAL_ARM, UNKNOWN_TERRAIN); the answer says whether it was
+                            accepted, why not, and the mode after it
+    out  /teleop/mode       TeleopMode (reliable, transient local, depth 1): at start and after
+                            every request; consumers read the mode from here
+    in   /slave/sensors     SlaveSensors (best effort): the hand wrenches, for the carrying guard
+
+The rules are :mod:`tablis_teleop.core.modes`: ESTOP always; not from ESTOP
+straight into SYNC; options switched on only in SYNC; DUAL_ARM off (or IDLE,
+which drops it) refused while both hands carry a load or while the hand loads
+are unknown (no sensor sample within ``sensor_timeout_s`` of node time).
+
+UNKNOWN_TERRAIN is applied here: the ``unknown_terrain`` parameter of the
+``balance_node`` (balance_assist) is set through its standard parameter
+service, which switches its landing speed 0.4 -> 0.1 m/s and its COM cut-off
+1.0 -> 0.4 Hz (``balance.unknown_terrain_*``). A change of that option is
+accepted only once balance_assist has accepted the parameter; if its
+service is not up, refuses, or does not answer within
+``parameter_timeout_s`` (wall), the request is refused with that reason and
+the mode stays as it was. DUAL_ARM (the IK hand-pair constraint and the
+master's grip coupling) is only accepted and published: its consumers read
+/teleop/mode. Requests are handled one at a time (the service has its own
+callback group; a request waits while an earlier one waits for balance_assist,
+whose answer arrives on the default group).
+
+Parameters: initial_state (IDLE | SYNC | HOLD; default SYNC, since the
+current graphs follow the operator from the start), sensor_timeout_s,
+balance_node (empty: no balance_assist to configure), parameter_timeout_s,
+modes.hand_load_threshold_n.
+
+Bad input: an unknown mode value is refused with a reason (counted in
+TeleopMode.refused_requests); non-finite hand forces count as unknown loads.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from tablis_interfaces.msg import SlaveSensors, TeleopMode
+from tablis_interfaces.srv import SetTeleopMode
+
+from tablis_teleop.conversions import to_msg
+from tablis_teleop.core import types as ct
+from tablis_teleop.core.config import param
+from tablis_teleop.core.modes import ModeConfig, ModeDecision, ModeMachine, ModeStatus, hand_loads_n
+from tablis_teleop.nodes.base import STREAM_QOS, run_node
+from tablis_teleop.nodes.params import declare_params
+
+SET_MODE_SERVICE = "/teleop/set_mode"
+MODE_TOPIC = "/teleop/mode"
+SENSORS_TOPIC = "/slave/sensors"
+UNKNOWN_TERRAIN_PARAMETER = "unknown_terrain"
+MODE_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)  # fmt: skip
+
+
+@dataclass(frozen=True)
+class TeleopModeConfig:
+    """Parameters of the teleop_mode node."""
+
+    initial_state: str = param("SYNC", "state at start", choices=("IDLE", "SYNC", "HOLD"))
+    sensor_timeout_s: float = param(0.5, "hand loads unknown after this (node time, s)",
+                                    lo=0.001, hi=60.0)  # fmt: skip
+    balance_node: str = param("balance_assist", "node whose unknown_terrain is set ('' = none)")
+    parameter_timeout_s: float = param(2.0, "wait for balance_assist's answer (wall, s)",
+                                       lo=0.01, hi=60.0)  # fmt: skip
+    modes: ModeConfig = field(default_factory=ModeConfig)
+
+
+CONFIG = TeleopModeConfig
+
+
+class TeleopModeNode(Node):
+    """See module docstring."""
+
+    def __init__(self, **kwargs: object) -> None:
+        super().__init__("teleop_mode", **kwargs)
+        self.config = declare_params(self, TeleopModeConfig).config
+        c = self.config
+        self.machine = ModeMachine(c.modes, ModeStatus(ct.TeleopState[c.initial_state]))
+        self.accepted_changes = 0
+        self.refused_requests = 0
+        self._hand_loads: np.ndarray | None = None
+        self._hand_loads_ns = 0
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._balance = AsyncParameterClient(self, c.balance_node) if c.balance_node else None
+        self._pub = self.create_publisher(TeleopMode, MODE_TOPIC, MODE_QOS)
+        self.create_subscription(SlaveSensors, SENSORS_TOPIC, self._on_sensors, STREAM_QOS)
+        self.create_service(SetTeleopMode, SET_MODE_SERVICE, self._on_set_mode,
+                            callback_group=MutuallyExclusiveCallbackGroup())  # fmt: skip
+        self._publish(f"start in {c.initial_state}", refused=False)
+        self.get_logger().info(f"mode {c.initial_state}; balance node {c.balance_node or '-'}")
+
+    # ------------------------------------------------------------------ input
+    def _on_sensors(self, msg: SlaveSensors) -> None:
+        left, right = msg.left_hand.world.force, msg.right_hand.world.force
+        self._hand_loads = hand_loads_n((left.x, left.y, left.z), (right.x, right.y, right.z))
+        self._hand_loads_ns = self.get_clock().now().nanoseconds
+
+    def hand_loads(self) -> np.ndarray | None:
+        """Latest (left, right) downward hand loads (N), or None if unknown or too old."""
+        age_s = (self.get_clock().now().nanoseconds - self._hand_loads_ns) * 1e-9
+        if self._hand_loads is None or age_s > self.config.sensor_timeout_s:
+            return None
+        return self._hand_loads
+
+    # ------------------------------------------------------------------ service
+    async def _on_set_mode(self, request, response):
+        decision = self.machine.decide(request.mode, request.enable, self.hand_loads())
+        if decision.accepted and decision.changed:
+            decision = await self._apply_unknown_terrain(decision)
+        if decision.accepted:
+            self.machine.status = decision.status
+            self.accepted_changes += int(decision.changed)
+        else:
+            self.refused_requests += 1
+            self.get_logger().warning(f"mode request refused: {decision.reason}")
+        self._publish(decision.reason, refused=not decision.accepted)
+        status = self.machine.status
+        response.accepted = decision.accepted
+        response.reason = "" if decision.accepted else decision.reason
+        response.active_mode = int(status.state)
+        response.dual_arm = status.dual_arm
+        response.unknown_terrain = status.unknown_terrain
+        return response
+
+    async def _apply_unknown_terrain(self, decision: ModeDecision) -> ModeDecision:
+        """Set balance_assist's unknown_terrain if ``decision`` changes it; refuse on failure."""
+        enable = decision.status.unknown_terrain
+        if self._balance is None or enable == self.machine.status.unknown_terrain:
+            return decision
+        node = self.config.balance_node
+        if not self._balance.services_are_ready():
+            return self._refusal(f"{node} parameter service not available")
+        future = self._balance.set_parameters([Parameter(UNKNOWN_TERRAIN_PARAMETER, value=enable)])
+        timer = self.create_timer(self.config.parameter_timeout_s, future.cancel,
+                                  clock=self._steady)  # fmt: skip
+        try:
+            answer = await future
+        finally:
+            self.destroy_timer(timer)
+        if answer is None:
+            return self._refusal(
+                f"{node} did not answer within {self.config.parameter_timeout_s} s"
+            )
+        result = answer.results[0]
+        if not result.successful:
+            return self._refusal(f"{node} refused {UNKNOWN_TERRAIN_PARAMETER}={enable}: "
+                                 f"{result.reason}")  # fmt: skip
+        return decision
+
+    def _refusal(self, why: str) -> ModeDecision:
+        return ModeDecision(False, f"{why}; mode unchanged", self.machine.status, changed=False)
+
+    def _publish(self, reason: str, refused: bool) -> None:
+        status = self.machine.status
+        self._pub.publish(to_msg(ct.TeleopMode(
+            stamp_ns=self.get_clock().now().nanoseconds, state=status.state,
+            dual_arm=status.dual_arm, unknown_terrain=status.unknown_terrain, reason=reason,
+            last_request_refused=refused, accepted_changes=self.accepted_changes,
+            refused_requests=self.refused_requests,
+        )))  # fmt: skip
+
+
+def main(args: list[str] | None = None) -> int:
+    """Process entry point."""
+    return run_node(TeleopModeNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
