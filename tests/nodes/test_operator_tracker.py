@@ -197,8 +197,9 @@ def test_bad_sources_are_config_errors_at_start(ros, tmp_path):
         ros.add(OperatorTrackerNode,
                 parameter_overrides=_params(source="replay", replay_file=str(path)))  # fmt: skip
     assert "rec.csv" in str(err.value) and "line 3" in str(err.value)
-    with pytest.raises(ConfigError, match="not available yet"):
-        ros.add(OperatorTrackerNode, parameter_overrides=_params(source="tablis"))
+    with pytest.raises(ConfigError) as err:
+        ros.add(OperatorTrackerNode, parameter_overrides=_params(**{"tablis.waist_height_m": 9.0}))
+    assert "tablis.waist_height_m" in str(err.value)
     with pytest.raises(ConfigError, match="no such scenario file"):
         ros.add(OperatorTrackerNode, parameter_overrides=_params(scenario="moonwalk"))
     with pytest.raises(ConfigError) as err:
@@ -233,3 +234,57 @@ def test_replay_of_a_recorded_whole_body_targets_bag(tmp_path):
     np.testing.assert_allclose(recording.times_s, 5.0 + 0.02 * np.arange(30), atol=1e-9)
     np.testing.assert_array_equal(recording.poses, [s.poses for s in originals])
     assert recording.forces_n[3, 0] == originals[3].left_foot_force_n
+
+
+def _master_state_msg(stamp_ns: int, odometry_x_m: float, contact=(True, True)):
+    """A MasterState message: feet 0.2 m apart, hands ahead, all shifted by the odometry."""
+    from tablis_teleop.core.haptics.types import MasterState
+    from tablis_teleop.core.types import Pose
+
+    master = (Pose.of((0.35, 0.25, 0.95)), Pose.of((0.35, -0.25, 0.95)),
+              Pose.of((0.0, 0.1, 0.0)), Pose.of((0.0, -0.1, 0.0)))  # fmt: skip
+    shift = np.array([odometry_x_m, 0.0, 0.0])
+    world = tuple(Pose.of(p.position_m + shift) for p in master)
+    forces = tuple(150.0 if c else 0.0 for c in contact)
+    return to_msg(MasterState(stamp_ns, master, np.zeros((4, 6)), world, Pose.of(shift),
+                              odometry_x_m, contact, forces, (0.0, 0.0)))  # fmt: skip
+
+
+def test_tablis_source_follows_the_master_odometry_on_the_slave_clock(ros, lockstep):
+    node, drive, targets, statuses = lockstep(
+        source="tablis",
+        status_rate_hz=100.0,
+        **{"tracker.countdown_s": 0.1, "tracker.blend_s": 0.05},
+    )
+    master = ros.publisher(type(_master_state_msg(0, 0.0)), "/master/state", STREAM_QOS)
+    assert ros.spin_until(lambda: master.get_subscription_count() >= 1, 5.0)
+    # No master state yet: the tracker waits with the robot's initial pose.
+    drive([T0_NS + k * PERIOD_NS for k in range(5)])
+    assert node.tracker.phase.name == "WAITING"
+    initial = from_msg(targets[-1])
+    # The master walks 0.2 m forward over 0.4 s of slave time; its states lag 20 ms.
+    lag_ns = 20_000_000
+    for k in range(5, 400):
+        t_ns = T0_NS + k * PERIOD_NS
+        x = 0.0 if k < 150 else min(0.2, (k - 150) * 0.001)
+        count = node.source.pushed
+        master.publish(_master_state_msg(t_ns - lag_ns, x))
+        assert ros.spin_until(lambda c=count: node.source.pushed > c, 5.0)
+        drive([t_ns])
+    assert node.tracker.phase.name == "SYNC"
+    last = from_msg(targets[-1])
+    for limb in ("left_foot", "right_foot", "left_hand", "com"):
+        dx = getattr(last, limb).position_m[0] - getattr(initial, limb).position_m[0]
+        assert dx == pytest.approx(0.2 * 0.96, abs=0.01), limb  # scale 0.96
+    assert ros.spin_until(lambda: len(statuses) > 30, 5.0)
+    status = _status(statuses[-1])
+    assert status["source"] == "tablis master" and status["dropout"] == "false"
+    assert float(status["master_sample_age_s"]) == pytest.approx(0.02, abs=1e-6)
+    assert node.source.pushed == 395  # every state (the status is a few cycles old)
+    assert 390 <= int(status["master_states_received"]) <= 395
+    # The master stream stops: the slave clock goes on, the tracker drops out and holds.
+    drive([T0_NS + k * PERIOD_NS for k in range(400, 500)])
+    assert ros.spin_until(lambda: _status(statuses[-1])["dropout"] == "true", 5.0)
+    held = from_msg(targets[-1])
+    assert held.left_contact_intent.name == "LANDED" and held.right_contact_intent.name == "LANDED"
+    assert float(_status(statuses[-1])["master_sample_age_s"]) > 0.2

@@ -17,7 +17,7 @@ from sim.tablis.nodes.tablis_sim import (
     OPERATOR_TOPIC,
     TablisSimNode,
 )
-from tablis_teleop.conversions import from_msg, header, ns_from_time
+from tablis_teleop.conversions import from_msg, header, ns_from_time, time_from_ns
 from tablis_teleop.nodes.base import RELIABLE_QOS, STREAM_QOS
 
 TABLIS = load_tablis()
@@ -107,3 +107,77 @@ def test_realtime_mode_steps_with_wall_time(ros):
     assert node.world.steps > 100
     assert node.world.t_s <= 0.6
     assert np.all(node.world.applied_tau_nm == 0.0)
+
+
+def test_lockstep_pacing_never_steps_beyond_the_slave_clock_plus_the_lead(ros):
+    node = ros.add(TablisSimNode, parameter_overrides=[
+        Parameter("intent", value="stand"), Parameter("step_timeout_s", value=0.05),
+        Parameter("clock_topic", value="/master/clock"),
+        Parameter("pace_clock_topic", value="/slave/clock"), Parameter("max_lead_s", value=0.005),
+        Parameter("pace_timeout_s", value=1.5),
+    ])  # fmt: skip
+    cmd = ros.publisher(JointState, COMMAND_TOPIC, STREAM_QOS)
+    slave = ros.publisher(Clock, "/slave/clock", STREAM_QOS)
+    states = ros.collect(JointState, JOINT_STATE_TOPIC, STREAM_QOS)
+    master_clock = ros.collect(Clock, "/master/clock", RELIABLE_QOS)
+    assert ros.spin_until(lambda: slave.get_subscription_count() > 0, 3.0)
+    tau = _gravity()
+
+    def answer_steps(duration_s):
+        """Act as the controller: answer every new step's state with a command."""
+        answered = set()
+
+        def step():
+            if not states:
+                return False
+            stamp = ns_from_time(states[-1].header.stamp)
+            if stamp not in answered:
+                answered.add(stamp)
+                cmd.publish(_command(stamp, tau))
+            return False
+
+        ros.spin_until(step, duration_s)
+
+    # The slave clock has not been heard: the master publishes nothing and does not step.
+    answer_steps(0.4)
+    assert node.world.steps == 0 and node.step_timeouts == 0
+    assert not states and not master_clock
+    # The slave is at 10 ms: the master starts there, steps to 15 ms (lead 5 ms) and waits.
+    slave.publish(Clock(clock=time_from_ns(10_000_000)))
+    assert ros.spin_until(lambda: len(states) > 0, 3.0)
+    assert ns_from_time(states[0].header.stamp) == 10_000_000
+    answer_steps(0.6)
+    assert node.world.steps == 5 and node.step_timeouts == 0 and node.pace_waits >= 1
+    assert ns_from_time(master_clock[-1].clock) == 15_000_000
+    # The slave moves on: so does the master, by the same amount.
+    slave.publish(Clock(clock=time_from_ns(30_000_000)))
+    answer_steps(0.6)
+    assert node.world.steps == 25 and node.step_timeouts == 0
+    assert ns_from_time(states[-1].header.stamp) == 35_000_000
+    # The slave goes silent for longer than pace_timeout_s: the master runs on unpaced.
+    answer_steps(2.5)
+    assert node.pace_timeouts == 1 and node.world.steps > 40
+    # The slave restarted at 0: pacing resumes relative to it, the master time never goes back.
+    slave.publish(Clock(clock=time_from_ns(0)))
+    assert ros.spin_until(lambda: not node._pace_suspended, 2.0)
+    held_steps = node.world.steps
+    answer_steps(0.5)
+    assert held_steps <= node.world.steps <= held_steps + 6  # at most the lead (5 ms) + 1
+    slave.publish(Clock(clock=time_from_ns(10_000_000)))
+    answer_steps(0.5)
+    assert node.world.steps >= held_steps + 10
+    stamps = [ns_from_time(m.header.stamp) for m in states]
+    assert np.all(np.diff(stamps) >= 0)
+
+
+def test_intent_waits_intent_start_s_at_its_start_pose(ros):
+    node = ros.add(TablisSimNode, parameter_overrides=[
+        Parameter("intent", value="walk_forward"), Parameter("intent_start_s", value=1.0),
+        Parameter("intent_repeat", value=True), Parameter("mode", value="realtime"),
+    ])  # fmt: skip
+    duration_s = node.operator.intent.duration_s
+    assert node._intent_time(0.0) == 0.0 and node._intent_time(0.5) == 0.0
+    assert node._intent_time(1.25) == pytest.approx(0.25)
+    # After the intent's end it starts over (intent_repeat).
+    assert node._intent_time(1.0 + duration_s + 0.1) == 0.0
+    assert node._intent_time(1.0 + duration_s + 0.3) == pytest.approx(0.2)

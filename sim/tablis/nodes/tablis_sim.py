@@ -1,7 +1,10 @@
 """tablis_sim: TABLIS in PyBullet with a virtual operator riding it (torque control, 1 kHz).
 
 Topics:
-    out  /clock                         rosgraph_msgs/Clock (lockstep mode only)
+    out  /clock                         rosgraph_msgs/Clock (lockstep mode only; the name is
+                                        parameter clock_topic)
+    in   <pace_clock_topic>             rosgraph_msgs/Clock (best effort), the slave's clock:
+                                        lockstep pacing (below), only when the parameter is set
     out  /master/joint_states           sensor_msgs/JointState: position (rad), velocity (rad/s),
                                         effort = applied (clipped) motor torque (N m)
     out  /master/virtual_operator       VirtualOperatorState: the operator's intent, what it
@@ -17,6 +20,28 @@ Modes (parameter ``mode``):
   ``step_timeout_s`` of wall time without one (counted). Until the first
   command the sim waits at t = 0 (republishing its state) for up to
   ``first_command_timeout_s``. Same result on a slow or a fast machine.
+
+  Pacing (``pace_clock_topic`` set, lockstep only; the bilateral graphs): a
+  step to t is taken only when t <= the newest time on that clock (the
+  slave sim's) + ``max_lead_s``; a step held back by pacing is not a
+  command timeout. The sim publishes nothing until that clock has been
+  heard, then starts its own time line at that clock's time (whole steps):
+  master stamps and slave stamps are then on one time base, so the slave
+  can measure the sim-time age of a master sample; the physics, the intent
+  and ``command_hold_s`` run on the time since that start. A pace clock
+  silent for ``pace_timeout_s`` of wall time (the slave stopped or its link
+  is cut) suspends pacing (counted, warned): the master runs on, so its
+  controller sees the slave's wrenches go stale and drops the feedback. When
+  the pace clock comes back behind the master (the slave restarted), pacing
+  resumes relative to it: master time <= pace time + offset + max_lead_s,
+  the offset being how far the master was ahead then (the two time lines
+  then differ by it; both sims keep going forward).
+  Two lockstep sims so advance together at the slower one's pace, and the
+  slave never waits for the master (its clock only flows master-wards).
+  The slave's clock arrives over the link, so the master trails the slave
+  by about the link's one-way delay times the slave's real-time factor (in
+  sim time), and a slave clock that goes back (restart) makes the master
+  wait until the slave is back at the master's time.
 * ``realtime``: a steady wall-clock timer steps at ``rate_hz`` (catching up at
   most ``max_catchup_steps`` per tick; late steps counted as deadline misses)
   with the newest command; stamps are ROS (wall) time.
@@ -27,9 +52,10 @@ generator named by ``scenario``; sim/tablis/intents.py) drives hands and
 feet through a human-like impedance (sim/tablis/operator.py), applied on
 grips and pedals.
 
-Parameters: description, armature_rule, mode, rate_hz, step_timeout_s,
+Parameters: description, armature_rule, mode, clock_topic, pace_clock_topic,
+max_lead_s, pace_timeout_s, rate_hz, step_timeout_s,
 command_hold_s, first_command_timeout_s, max_catchup_steps, intent,
-intent_repeat, scenario, walk_steps, step_length_m, gait_period_s, foot_load_n,
+intent_repeat, intent_start_s, scenario, walk_steps, step_length_m, gait_period_s, foot_load_n,
 shake_amplitude_m, operator_every, friction, armature.
 
 Bad input: a command with unknown or missing joints, or a non-finite
@@ -48,6 +74,7 @@ from pathlib import Path
 import numpy as np
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from tablis_interfaces.msg import VirtualOperatorState as VirtualOperatorStateMsg
@@ -66,6 +93,10 @@ CLOCK_TOPIC = "/clock"
 JOINT_STATE_TOPIC = "/master/joint_states"
 COMMAND_TOPIC = "/master/joint_torque_command"
 OPERATOR_TOPIC = "/master/virtual_operator"
+# The pace clock is latest-value: best effort (matches any /clock publisher), shallow.
+PACE_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.BEST_EFFORT
+)
 
 
 @dataclass(frozen=True)
@@ -78,6 +109,17 @@ class TablisSimConfig:
     )
     mode: str = param(
         "lockstep", "lockstep (sim owns /clock) or realtime", choices=("lockstep", "realtime")
+    )
+    clock_topic: str = param("/clock", "lockstep: where the sim publishes its clock")
+    pace_clock_topic: str = param(
+        "", "lockstep: do not step beyond this clock's time + max_lead_s ('' = no pacing)"
+    )
+    max_lead_s: float = param(0.02, "pacing: largest lead over the pace clock (s)", lo=0.0, hi=10.0)
+    pace_timeout_s: float = param(
+        2.0,
+        "pacing: run unpaced after the pace clock is silent this long (wall s)",
+        lo=0.01,
+        hi=600.0,
     )
     rate_hz: float = param(1000.0, "physics and publish rate (Hz)", lo=100.0, hi=5000.0)
     step_timeout_s: float = param(
@@ -92,6 +134,12 @@ class TablisSimConfig:
     max_catchup_steps: int = param(5, "realtime: most steps per timer tick", lo=1, hi=100)
     intent: str = param("stand", "operator intent", choices=INTENTS)
     intent_repeat: bool = param(False, "restart the intent when it ends")
+    intent_start_s: float = param(
+        0.0,
+        "stand at the intent's start pose this long first (sim s since start)",
+        lo=0.0,
+        hi=600.0,
+    )
     scenario: str = param("walk_forward", "intent 'scenario': operator scenario library generator")
     walk_steps: int = param(10, "walk intents: number of steps", lo=1, hi=1000)
     step_length_m: float = param(0.2, "walk_forward: distance per step (m)", lo=0.0, hi=0.5)
@@ -125,9 +173,20 @@ class TablisSimNode(Node):
         self._commands_seen = 0
         self.step_timeouts = 0
         self.deadline_misses = 0
-        self._intent_t0_s = 0.0
+        self._intent_t0_s = c.intent_start_s
+        self._t0_ns = 0  # start of this sim's time line on the stamps (pacing: the pace clock's)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self._clock_pub = self.create_publisher(ClockMsg, CLOCK_TOPIC, RELIABLE_QOS)
+        self._clock_pub = self.create_publisher(ClockMsg, c.clock_topic, RELIABLE_QOS)
+        self._pace_s: float | None = None  # newest pace clock time (s)
+        self._pace_offset_s = 0.0  # added to the pace time (a restarted pace clock)
+        self._pace_wall_s = 0.0  # monotonic time of the newest pace message
+        self.pace_timeouts = 0  # times the pace clock went silent
+        self._pace_suspended = False
+        self._started = not self._pacing  # pacing: once the pace clock has been heard
+        self._paced_pending = False  # the command of the step came, pacing holds it
+        self.pace_waits = 0  # steps that had to wait for the pace clock
+        if c.pace_clock_topic and c.mode == "lockstep":
+            self.create_subscription(ClockMsg, c.pace_clock_topic, self._on_pace, PACE_QOS)
         self._state_pub = self.create_publisher(JointState, JOINT_STATE_TOPIC, STREAM_QOS)
         self._operator_pub = self.create_publisher(
             VirtualOperatorStateMsg, OPERATOR_TOPIC, STREAM_QOS
@@ -141,10 +200,12 @@ class TablisSimNode(Node):
         else:
             self._steps_due_from = time.monotonic()
             self.create_timer(self.dt_s, self._on_realtime_tick, clock=self._steady)
-        self._publish_state()
+        if self._started:
+            self._publish_state()
+        pacing = f", paced by {c.pace_clock_topic} + {c.max_lead_s:g} s" if self._pacing else ""
         self.get_logger().info(
             f"{c.mode} at {c.rate_hz:.0f} Hz, intent {self.operator.intent.name}, "
-            f"armature {self.tablis.description.armature_rule}"
+            f"armature {self.tablis.description.armature_rule}{pacing}"
         )
 
     def _make_intent(self):
@@ -170,7 +231,7 @@ class TablisSimNode(Node):
     # --- time and publishing ----------------------------------------------------------
     def _stamp_ns(self) -> int:
         if self.config.mode == "lockstep":
-            return round(self.world.t_s * 1e9)
+            return self._t0_ns + round(self.world.t_s * 1e9)
         return self.get_clock().now().nanoseconds
 
     def _publish_state(self) -> None:
@@ -189,6 +250,68 @@ class TablisSimNode(Node):
         if state is not None:
             self._operator_pub.publish(to_msg(state))
 
+    # --- pacing ------------------------------------------------------------------------
+    @property
+    def _pacing(self) -> bool:
+        return bool(self.config.pace_clock_topic) and self.config.mode == "lockstep"
+
+    def _pace_allows_step(self) -> bool:
+        """Whether the next step stays within max_lead_s of the pace clock."""
+        if not self._pacing:
+            return True
+        if self._pace_s is None:
+            return False
+        if time.monotonic() - self._pace_wall_s > self.config.pace_timeout_s:
+            if not self._pace_suspended:
+                self._pace_suspended = True
+                self.pace_timeouts += 1
+                self.get_logger().warning(
+                    f"pace clock {self.config.pace_clock_topic} silent for "
+                    f"{self.config.pace_timeout_s:g} s: running unpaced"
+                )
+            return True
+        # Half a step of slack: both clocks are sums of floating-point steps.
+        limit_s = self._pace_s + self._pace_offset_s + self.config.max_lead_s + 0.5 * self.dt_s
+        return self._now_s() + self.dt_s <= limit_s
+
+    def _now_s(self) -> float:
+        """The sim time on the published stamps (s)."""
+        return self._t0_ns * 1e-9 + self.world.t_s
+
+    def _on_pace(self, msg: ClockMsg) -> None:
+        pace_ns = ns_from_time(msg.clock)
+        previous_s = self._pace_s
+        self._pace_s = pace_ns * 1e-9
+        self._pace_wall_s = time.monotonic()
+        went_back = previous_s is not None and self._pace_s < previous_s
+        if self._started and (went_back or self._pace_suspended):
+            # Resume relative to the (possibly restarted) pace clock, never backwards.
+            self._pace_offset_s = max(0.0, self._now_s() - self._pace_s - self.config.max_lead_s)
+            if self._pace_suspended:
+                self.get_logger().info(
+                    f"pace clock back at {self._pace_s:.3f} s: pacing again "
+                    f"(offset {self._pace_offset_s:.3f} s)"
+                )
+            self._pace_suspended = False
+        if not self._started:
+            step_ns = round(self.dt_s * 1e9)
+            self._t0_ns = (pace_ns // step_ns) * step_ns
+            self._started = True
+            self.get_logger().info(f"pace clock heard: starting at t = {self._t0_ns * 1e-9:.3f} s")
+            self._publish_state()
+            return
+        if self._paced_pending and self._pace_allows_step():
+            self._paced_pending = False
+            self._advance(self._command_now())
+
+    def _step_when_paced(self) -> None:
+        """Step now, or once the pace clock allows it."""
+        if self._pace_allows_step():
+            self._advance(self._command_now())
+        elif not self._paced_pending:
+            self._paced_pending = True
+            self.pace_waits += 1
+
     # --- stepping ----------------------------------------------------------------------
     def _command_now(self) -> np.ndarray:
         """The held command, or zero torque once it is older than command_hold_s."""
@@ -196,12 +319,15 @@ class TablisSimNode(Node):
             return np.zeros_like(self._held)
         return self._held
 
-    def _advance(self, tau_nm: np.ndarray) -> None:
-        t_s = self.world.t_s
-        intent = self.operator.intent
-        intent_t = t_s - self._intent_t0_s
-        if self.config.intent_repeat and intent_t >= intent.duration_s:
+    def _intent_time(self, t_s: float) -> float:
+        """The intent's own time at sim time ``t_s`` (0 before intent_start_s; repeats)."""
+        intent_t = max(0.0, t_s - self._intent_t0_s)
+        if self.config.intent_repeat and intent_t >= self.operator.intent.duration_s:
             self._intent_t0_s, intent_t = t_s, 0.0
+        return intent_t
+
+    def _advance(self, tau_nm: np.ndarray) -> None:
+        intent_t = self._intent_time(self.world.t_s)
         ee = self.world.end_effectors()
         wrenches = self.operator.wrenches(intent_t, ee)
         if self.world.steps % self.config.operator_every == 0:
@@ -218,13 +344,13 @@ class TablisSimNode(Node):
             self.rejections.reject(exc)
             tau = None
         lockstep = self.config.mode == "lockstep"
-        command_t_s = stamp_ns * 1e-9 if lockstep else self.world.t_s
+        command_t_s = (stamp_ns - self._t0_ns) * 1e-9 if lockstep else self.world.t_s
         if tau is not None and command_t_s >= self._held_t_s:
             self._commands_seen += 1
             self._held = tau
             self._held_t_s = command_t_s
-        if lockstep and stamp_ns == self._current_stamp_ns:
-            self._advance(self._command_now())
+        if lockstep and self._started and stamp_ns == self._current_stamp_ns:
+            self._step_when_paced()
 
     def _parse(self, msg: JointState) -> np.ndarray:
         names = list(msg.name)
@@ -240,6 +366,20 @@ class TablisSimNode(Node):
         return tau
 
     def _on_watchdog(self) -> None:
+        if not self._started:
+            self._started_wall = self._waiting_since = time.monotonic()
+            return
+        if self._paced_pending and self._pace_allows_step():
+            # The pace clock went silent (pacing suspended): take the held-back step.
+            self._paced_pending = False
+            self._advance(self._command_now())
+            return
+        if self._paced_pending or (self._pacing and not self._pace_allows_step()):
+            # Held back by the pace clock, not by a missing command.
+            self._waiting_since = time.monotonic()
+            if self._commands_seen == 0:
+                self._publish_state()  # a late controller still sees step 0
+            return
         waited = time.monotonic() - self._waiting_since
         if self._commands_seen == 0:
             started = time.monotonic() - self._started_wall

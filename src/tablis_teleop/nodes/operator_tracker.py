@@ -7,8 +7,13 @@ Topics:
     out  /operator/status   diagnostic_msgs/DiagnosticArray (reliable, status_rate_hz):
                             phase, countdown_remaining_s, dropout, input_age_s,
                             rejected_invalid / rejected_teleport, hands_swapped,
-                            feet_swapped, source, source_finished
+                            feet_swapped, source, source_finished; source tablis also
+                            master_sample_age_s (this cycle's stamp − the used master
+                            sample's stamp: in lockstep the sim-time age of the master
+                            input) and master_states_received
     in   /clock             rosgraph_msgs/Clock, lockstep runs only
+    in   /master/state      MasterState (best effort), source tablis only: the newest one
+                            is pushed into the source, which the cycle polls
 
 Service: ``~/calibrate`` (std_srvs/Trigger): the current input becomes the
 operator's initial pose (refused, with the reason, without fresh input).
@@ -16,7 +21,8 @@ operator's initial pose (refused, with the reason, without fresh input).
 Parameters: source (scenario | replay | tablis), scenario (config/scenarios
 name or YAML path), replay_file (CSV, MCAP or bag directory), replay_speed,
 replay_topic, robot (its initial pose is where retargeting starts), rate_hz,
-status_rate_hz, and ``tracker.*`` (:class:`TrackerConfig`: scale,
+status_rate_hz, ``tablis.*`` (:class:`TablisSourceConfig`: waist_height_m,
+head_above_waist_m, com_max_speed_mps) and ``tracker.*`` (:class:`TrackerConfig`: scale,
 countdown_s, blend_s, input_timeout_s, teleport_distance_m,
 max_tracker_speed_mps, swap_guard, swap_margin_m, lift_force_n, land_force_n).
 
@@ -27,15 +33,17 @@ that clock time, so downstream stages (and the stabilizer waiting for the
 command stamped t) match stamps; later /clock messages in the same period
 (finer sim steps, repeats) are ignored; a clock that goes back (sim
 restart) restarts the tracker. Otherwise a wall-rate timer at ``rate_hz`` stamps with ROS time.
-The source and tracker time is the time since the first cycle.
+The source and tracker time is the time since the first cycle. Source
+tablis: the cycle still runs on this node's clock (the slave's), one sample
+per period with the newest master state received; the master's own clock
+is not followed, and a master stream that stops is a dropout.
 
 Bad input (the tracker core): non-finite or non-unit poses, negative forces
 and trackers jumping > 0.3 m are rejected (counted, throttled warning) and
 the last targets repeated; no valid input for > input_timeout_s holds the
 targets with both feet's intent LANDED (status ``dropout``); a crossed
-left/right pair is swapped back. A bad scenario or recording, or source
-``tablis`` (not available yet), is a configuration error at start (exit 2)
-naming the file and line or record.
+left/right pair is swapped back. A bad scenario or recording is a
+configuration error at start (exit 2) naming the file and line or record.
 
 Mode hook: :meth:`OperatorTrackerNode.apply_teleop_mode` maps SetTeleopMode
 IDLE / SYNC / HOLD / ESTOP onto the tracker, for whoever serves /teleop/set_mode.
@@ -51,14 +59,15 @@ from rclpy.publisher import Publisher
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Trigger
-from tablis_interfaces.msg import WholeBodyTargets
+from tablis_interfaces.msg import MasterState, WholeBodyTargets
 from tablis_interfaces.srv import SetTeleopMode
 
-from tablis_teleop.conversions import append_stage, header, ns_from_time, to_msg
+from tablis_teleop.conversions import append_stage, from_msg, header, ns_from_time, to_msg
 from tablis_teleop.core.config import param
 from tablis_teleop.core.kinematics.robot_model import load_robot
 from tablis_teleop.core.kinematics.whole_body_ik import targets_from_posture
 from tablis_teleop.core.operator.source import SOURCE_KINDS, make_source
+from tablis_teleop.core.operator.tablis_source import TablisSource, TablisSourceConfig
 from tablis_teleop.core.operator.tracker import (
     OperatorTracker,
     TrackerConfig,
@@ -72,6 +81,7 @@ from tablis_teleop.nodes.params import declare_params
 TARGETS_TOPIC = "/operator/targets"
 STATUS_TOPIC = "/operator/status"
 CLOCK_TOPIC = "/clock"
+MASTER_STATE_TOPIC = "/master/state"
 # Best effort matches any /clock publisher; a few deep so a burst is not lost.
 CLOCK_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.BEST_EFFORT
@@ -97,6 +107,7 @@ class OperatorTrackerNodeConfig:
     rate_hz: float = param(500.0, "control rate (Hz)", lo=1.0, hi=2000.0)
     status_rate_hz: float = param(10.0, "status publish rate (Hz)", lo=0.1, hi=100.0)
     tracker: TrackerConfig = field(default_factory=TrackerConfig)
+    tablis: TablisSourceConfig = field(default_factory=TablisSourceConfig)
 
 
 CONFIG = OperatorTrackerNodeConfig
@@ -114,6 +125,7 @@ class OperatorTrackerNode(Node):
             replay_file=c.replay_file,
             replay_speed=c.replay_speed,
             replay_topic=c.replay_topic,
+            tablis=c.tablis,
             source_name=f"node {self.get_name()} parameters",
         )
         robot = load_robot(c.robot)
@@ -129,6 +141,12 @@ class OperatorTrackerNode(Node):
         self._pub = self.create_publisher(WholeBodyTargets, TARGETS_TOPIC, STREAM_QOS)
         self._status_pub = self.create_publisher(DiagnosticArray, STATUS_TOPIC, RELIABLE_QOS)
         self._calibrate_srv = self.create_service(Trigger, "~/calibrate", self._on_calibrate)
+        self.master_age_s = float("nan")  # this cycle's stamp − the used master sample's stamp
+        self._tablis = self.source if isinstance(self.source, TablisSource) else None
+        if self._tablis is not None:
+            self._master_sub = self.create_subscription(
+                MasterState, MASTER_STATE_TOPIC, self._on_master_state, STREAM_QOS
+            )
         self.lockstep = bool(self.get_parameter("use_sim_time").value)
         if self.lockstep:
             self._clock_sub = self.create_subscription(
@@ -141,6 +159,11 @@ class OperatorTrackerNode(Node):
             f"{'lockstep on /clock' if self.lockstep else 'realtime'} at {c.rate_hz:g} Hz; "
             f"countdown {c.tracker.countdown_s:g} s, scale {c.tracker.scale:g}"
         )
+
+    # ------------------------------------------------------------------ inputs
+    def _on_master_state(self, msg: MasterState) -> None:
+        if self._tablis is not None:
+            self._tablis.push(from_msg(msg))
 
     # ------------------------------------------------------------------ timing
     def _on_timer(self) -> None:
@@ -156,6 +179,8 @@ class OperatorTrackerNode(Node):
                 self.get_logger().warning(f"/clock went back to {t_ns} ns: restarting the tracker")
                 self._t0_ns = self._last_ns = None
                 self.tracker.reset()
+                if self._tablis is not None:
+                    self._tablis.reset()
             elif period <= self._last_period:
                 return  # same control period (finer sim steps, repeats)
         self._last_period = period
@@ -167,6 +192,8 @@ class OperatorTrackerNode(Node):
         self._last_ns = stamp_ns
         t_s = (stamp_ns - self._t0_ns) * 1e-9
         out = self.tracker.step(t_s, self.source.sample(t_s))
+        if self._tablis is not None and self._tablis.sample_stamp_ns is not None:
+            self.master_age_s = (stamp_ns - self._tablis.sample_stamp_ns) * 1e-9
         if out.rejection is not None:
             self.rejections.reject(out.rejection)
         self._log_transition(out)
@@ -231,6 +258,9 @@ class OperatorTrackerNode(Node):
             "source_finished": str(self.source.finished(t_s)).lower(),
             "seq": str(self._seq),
         }
+        if self._tablis is not None:
+            values["master_sample_age_s"] = f"{self.master_age_s:.4f}"
+            values["master_states_received"] = str(self._tablis.pushed)
         warn = out.dropout or out.hands_swapped or out.feet_swapped or out.rejection is not None
         status = DiagnosticStatus(
             level=DiagnosticStatus.WARN if warn else DiagnosticStatus.OK,

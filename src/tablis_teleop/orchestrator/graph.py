@@ -8,7 +8,7 @@ A graph YAML (``config/graphs/<name>.yaml``)::
     robot: talos               # default robot parameter layer (--robot overrides)
     duration_s: 0              # default run length; 0 = until Ctrl-C
     hosts:                     # optional; without it everything runs on loopback
-      master: {address: 10.231.0.1/24}
+      master: {address: 10.231.0.1/24, clock_topic: /master/clock}
       slave:  {address: 10.231.0.2/24}
     link: {profile: nominal}   # config/netem/<profile>.yaml between the two hosts
     nodes:
@@ -22,6 +22,12 @@ A graph YAML (``config/graphs/<name>.yaml``)::
         env: {KEY: value}
         restart: {policy: on-failure, max_restarts: 3, backoff_s: 0.5}
         outputs: [/delay/statistics]               # readiness: each publishes once
+
+A host's ``clock_topic`` (default ``/clock``) names that host's sim clock:
+every node on the host (and its graph_monitor) gets the remap
+``/clock:=<clock_topic>``, unless the node remaps ``/clock`` itself, so two
+lockstep sims on two hosts do not both publish ``/clock`` into one DDS
+domain and each host's ``use_sim_time`` nodes follow their own sim.
 
 Every problem found while loading raises ``ConfigError(file, key, value,
 reason)``; nothing is started until the whole graph has loaded.
@@ -44,8 +50,10 @@ from tablis_teleop.core.errors import ConfigError
 REPO_ROOT = Path(__file__).resolve().parents[3]
 CONFIG_DIR = REPO_ROOT / "config"
 LOCAL_HOST = "local"
+CLOCK_TOPIC = "/clock"
 
 _NAME_RE = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
+_TOPIC_RE = re.compile(r"^(/[A-Za-z][A-Za-z0-9_]*)+$")
 _RESTART_POLICIES = ("never", "on-failure", "always")
 _CLOCKS = ("realtime", "lockstep")
 
@@ -87,6 +95,7 @@ class HostSpec:
 
     name: str
     address: str  # with prefix length, e.g. 10.231.0.1/24
+    clock_topic: str = CLOCK_TOPIC  # this host's sim clock (see module docstring)
 
 
 @dataclass(frozen=True)
@@ -107,6 +116,10 @@ class Graph:
     def multi_host(self) -> bool:
         """True when the nodes run in emulated hosts (network namespaces)."""
         return bool(self.hosts)
+
+    def clock_topic(self, host: str) -> str:
+        """The sim clock topic of ``host`` (``/clock`` unless its spec names another)."""
+        return next((h.clock_topic for h in self.hosts if h.name == host), CLOCK_TOPIC)
 
     def host_names(self) -> tuple[str, ...]:
         """Host names in file order (``("local",)`` for a single-host graph)."""
@@ -274,8 +287,12 @@ def _load_hosts(r: _Reader) -> tuple[HostSpec, ...]:
         if not isinstance(name, str) or not _NAME_RE.match(name) or name == LOCAL_HOST:
             raise r.fail(f"hosts.{name}", spec, "host names are identifiers other than 'local'")
         h = r.sub(f"hosts.{name}", spec if spec is not None else {})
-        h.check_keys({"address"})
+        h.check_keys({"address", "clock_topic"})
         address = h.get("address", str)
+        clock_topic = h.get("clock_topic", str, CLOCK_TOPIC)
+        if not _TOPIC_RE.match(clock_topic):
+            raise h.fail("clock_topic", clock_topic, "expected an absolute topic name, "
+                         "e.g. /master/clock")  # fmt: skip
         try:
             iface = ipaddress.ip_interface(address)
         except ValueError:
@@ -286,7 +303,7 @@ def _load_hosts(r: _Reader) -> tuple[HostSpec, ...]:
         if str(iface.ip) in seen_addresses:
             raise h.fail("address", address, "address used by another host")
         seen_addresses.add(str(iface.ip))
-        hosts.append(HostSpec(name, address))
+        hosts.append(HostSpec(name, address, clock_topic))
     if len(hosts) not in (0, 2):
         raise r.fail("hosts", list(raw), "expected exactly two hosts (master and slave side) "
                      "joined by the emulated link, or none")  # fmt: skip

@@ -6,7 +6,10 @@ it. ``execute`` then creates the emulated hosts (two-host graphs), starts one
 ``graph_monitor`` per host, starts the nodes in file order (each waits until
 the previous one is discoverable), waits until every declared output has
 published, runs for the duration (or until Ctrl-C / a node fails), and stops
-the whole tree. Exit code: 0 when no node failed, 1 when one did (or the graph
+the whole tree. In lockstep graphs the duration is sim time, counted on the
+host whose clock advanced least since the graph became ready; every node and
+monitor of a host with a ``clock_topic`` is remapped to it (:mod:`.graph`).
+Exit code: 0 when no node failed, 1 when one did (or the graph
 never became ready), 2 for a configuration error found before starting.
 """
 
@@ -19,6 +22,7 @@ import shutil
 import signal
 import sys
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -28,6 +32,7 @@ import yaml
 from tablis_teleop.core.errors import ConfigError, TeleopError
 from tablis_teleop.core.network.profiles import LinkProfile, load_profile
 from tablis_teleop.orchestrator.graph import (
+    CLOCK_TOPIC,
     CONFIG_DIR,
     LOCAL_HOST,
     REPO_ROOT,
@@ -243,8 +248,9 @@ def make_plan(options: RunOptions) -> Plan:
         env = dict(base_env) | dict(node.env)
         env["_GRAPH_ENV_KEYS"] = ",".join(node.env)
         plan.nodes.append(ProcessPlan(
-            node.name, node.host, node.executable, node.fqn, params, dict(node.remaps), env,
-            node.restart, node.outputs, node.namespace,
+            node.name, node.host, node.executable, node.fqn, params,
+            host_remaps(graph, node.host, node.remaps), env, node.restart, node.outputs,
+            node.namespace,
         ))  # fmt: skip
     for host in hosts_here:
         on_host = [n for n in graph.nodes if n.host == host]
@@ -257,10 +263,19 @@ def make_plan(options: RunOptions) -> Plan:
                 monitor_params["record_nodes"] = [n.fqn for n in on_host]
         name = f"graph_monitor_{host}"
         plan.monitors.append(ProcessPlan(
-            name, host, MONITOR_MODULE, f"/{name}", monitor_params, {}, dict(base_env),
-            RestartPolicy("never"),
+            name, host, MONITOR_MODULE, f"/{name}", monitor_params, host_remaps(graph, host, {}),
+            dict(base_env), RestartPolicy("never"),
         ))  # fmt: skip
     return plan
+
+
+def host_remaps(graph: Graph, host: str, remaps: Mapping[str, str]) -> dict[str, str]:
+    """A node's remaps plus its host's ``/clock:=<clock_topic>`` (the node's own wins)."""
+    out = dict(remaps)
+    clock_topic = graph.clock_topic(host)
+    if clock_topic != CLOCK_TOPIC and CLOCK_TOPIC not in out:
+        out[CLOCK_TOPIC] = clock_topic
+    return out
 
 
 def _argv(p: ProcessPlan, params_file: Path, prefix: list[str]) -> list[str]:
@@ -278,7 +293,7 @@ class _Readiness:
     def __init__(self) -> None:
         self.nodes: dict[str, set[str]] = {}
         self.outputs: dict[str, set[str]] = {}
-        self.sim_time_s: float | None = None
+        self.sim_time_s: dict[str, float] = {}  # per host, from its own clock
 
     def on_line(self, monitor_name: str, text: str) -> bool:
         if not text.startswith('{"monitor"'):
@@ -291,8 +306,14 @@ class _Readiness:
         self.nodes[host] = set(report["nodes"])
         self.outputs[host] = set(report["outputs_seen"])
         if "sim_time_s" in report:
-            self.sim_time_s = float(report["sim_time_s"])
+            self.sim_time_s[host] = float(report["sim_time_s"])
         return True
+
+    def sim_elapsed_s(self, since: dict[str, float]) -> float:
+        """Sim time passed since ``since`` on the host whose clock advanced least."""
+        if not self.sim_time_s:
+            return 0.0
+        return min(t - since.get(host, 0.0) for host, t in self.sim_time_s.items())
 
 
 class _Stop(Exception):
@@ -427,7 +448,7 @@ def _run_processes(plan: Plan, sink: LogSink, prefixes: dict[str, list[str]],
                   f"({len(plan.nodes)} nodes, domain {plan.domain_id})")  # fmt: skip
         t_ready = time.monotonic()
         lockstep = plan.graph.clock == "lockstep"
-        sim_ready_s = readiness.sim_time_s or 0.0
+        sim_ready_s = dict(readiness.sim_time_s)
         # In lockstep the duration is sim time; a wall limit guards against a stuck graph.
         wall_limit_s = max(120.0, 60.0 * plan.duration_s) if lockstep else plan.duration_s
         while True:
@@ -445,7 +466,7 @@ def _run_processes(plan: Plan, sink: LogSink, prefixes: dict[str, list[str]],
             if nodes and all(proc.finished for proc in nodes):
                 sink.info("all nodes finished")
                 break
-            sim_elapsed_s = (readiness.sim_time_s or 0.0) - sim_ready_s
+            sim_elapsed_s = readiness.sim_elapsed_s(sim_ready_s)
             if plan.duration_s and lockstep and sim_elapsed_s >= plan.duration_s:
                 sink.info(f"duration {plan.duration_s:g} s of sim time reached "
                           f"(wall {now - t_ready:.1f} s)")  # fmt: skip

@@ -57,6 +57,9 @@ def test_shipped_graphs_load_and_plan():
      f"nodes: [{{name: a, executable: {PROBER}, host: a}}]\n", "hosts.a.address", "prefix"),
     (f"link: {{profile: nominal}}\nnodes: [{{name: a, executable: {PROBER}}}]\n", "link.profile",
      "needs two hosts"),
+    (f"hosts: {{a: {{address: 10.231.9.1/24, clock_topic: clock}}, b: {{address: 10.231.9.2/24}}}}\n"
+     f"nodes: [{{name: a, executable: {PROBER}, host: a}}]\n", "hosts.a.clock_topic",
+     "absolute topic name"),
 ])  # fmt: skip
 def test_malformed_graph(tmp_path, body, key, reason):
     _expect(_graph(tmp_path, body), key, reason)
@@ -141,3 +144,62 @@ def test_two_host_plan_isolates_dds():
         assert p.env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "SUBNET"  # inside the namespaces only
     local = make_plan(RunOptions(graph="delay_probe_local"))
     assert all(p.env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST" for p in local.nodes)
+
+
+def test_host_clock_topic_remaps_every_node_and_the_monitor_of_that_host(tmp_path):
+    path = _graph(
+        tmp_path,
+        f"""\
+        clock: lockstep
+        hosts:
+          a: {{address: 10.231.9.1/24, clock_topic: /a/clock}}
+          b: {{address: 10.231.9.2/24}}
+        nodes:
+          - {{name: x, executable: {PROBER}, host: a, remaps: {{/in: /a/in}}}}
+          - {{name: y, executable: {PROBER}, host: a, remaps: {{/clock: /own/clock}}}}
+          - {{name: z, executable: {PROBER}, host: b}}
+        """,
+    )
+    graph = load_graph(str(path))
+    assert graph.clock_topic("a") == "/a/clock" and graph.clock_topic("b") == "/clock"
+    plan = make_plan(RunOptions(graph=str(path)))
+    remaps = {p.name: p.remaps for p in [*plan.nodes, *plan.monitors]}
+    assert remaps["x"] == {"/in": "/a/in", "/clock": "/a/clock"}
+    assert remaps["y"] == {"/clock": "/own/clock"}  # the node's own remap wins
+    assert remaps["z"] == {}
+    assert remaps["graph_monitor_a"] == {"/clock": "/a/clock"}  # counts host a's sim time
+    assert remaps["graph_monitor_b"] == {}
+    one = make_plan(RunOptions(graph=str(path), only_host="a", addresses=()))
+    assert [p.name for p in one.nodes] == ["x", "y"]
+    assert one.monitors[0].remaps == {"/clock": "/a/clock"}
+
+
+def test_bilateral_graphs_give_each_sim_its_own_clock():
+    plan = make_plan(RunOptions(graph="bilateral_two_host", link="nominal"))
+    by_name = {p.name: p for p in [*plan.nodes, *plan.monitors]}
+    master = [p for p in by_name.values() if p.host == "master"]
+    slave = [p for p in by_name.values() if p.host == "slave"]
+    assert master and slave
+    assert all(p.remaps.get("/clock") == "/master/clock" for p in master)
+    assert all(p.remaps.get("/clock") == "/slave/clock" for p in slave)
+    assert by_name["tablis_sim"].params["pace_clock_topic"] == "/slave/clock"
+    assert by_name["operator_tracker"].params["source"] == "tablis"
+    local = make_plan(RunOptions(graph="bilateral_local"))
+    by_name = {p.name: p for p in local.nodes}
+    assert by_name["tablis_sim"].params["clock_topic"] == "/master/clock"
+    assert by_name["tablis_sim"].params["pace_clock_topic"] == "/clock"
+    assert by_name["tablis_controller"].remaps == {"/clock": "/master/clock"}
+    assert by_name["humanoid_sim"].remaps == {}
+
+
+def test_lockstep_duration_counts_the_slowest_hosts_clock():
+    from tablis_teleop.orchestrator.run import _Readiness
+
+    readiness = _Readiness()
+    assert readiness.sim_elapsed_s({}) == 0.0
+    readiness.on_line("graph_monitor_slave", '{"monitor": {"nodes": [], "outputs_seen": [], '
+                      '"sim_time_s": 12.0}}')  # fmt: skip
+    readiness.on_line("graph_monitor_master", '{"monitor": {"nodes": [], "outputs_seen": [], '
+                      '"sim_time_s": 11.5}}')  # fmt: skip
+    assert readiness.sim_elapsed_s({"slave": 2.0, "master": 0.0}) == pytest.approx(10.0)
+    assert readiness.sim_elapsed_s({"slave": 0.0, "master": 0.0}) == pytest.approx(11.5)

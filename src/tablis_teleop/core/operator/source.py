@@ -13,19 +13,23 @@ Kinds (``make_source``):
   sample every cycle;
 * ``replay``: a recorded tracker file (:mod:`.replay`), the latest recorded
   sample at or before the playback time;
-* ``tablis``: the exoskeleton cockpit. Reserved: the TABLIS controller will
-  push its end-effector poses into a source of this interface (a
-  subscription stores the latest sample, ``sample`` returns it); until then
-  asking for it is a :class:`~tablis_teleop.core.errors.ConfigError`.
+* ``tablis``: the exoskeleton cockpit (:mod:`.tablis_source`): the node's
+  /master/state subscription pushes each MasterState into the source
+  (``push``); ``sample`` converts the newest one (world-frame hands and
+  feet, virtual-floor foot forces, COM target from the support feet).
 """
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from tablis_teleop.core.errors import ConfigError
 from tablis_teleop.core.operator.sample import OperatorSample
+
+if TYPE_CHECKING:
+    from tablis_teleop.core.operator.tablis_source import TablisSourceConfig
 
 SOURCE_KINDS = ("scenario", "replay", "tablis")
 
@@ -52,6 +56,7 @@ def make_source(
     replay_file: str = "",
     replay_speed: float = 1.0,
     replay_topic: str = "",
+    tablis: TablisSourceConfig | None = None,
     source_name: str = "parameters",
 ) -> OperatorSource:
     """Build the source of ``kind`` (one of :data:`SOURCE_KINDS`).
@@ -62,11 +67,12 @@ def make_source(
         replay_file: a CSV or MCAP recording (kind replay), see :mod:`.replay`.
         replay_speed: playback speed factor (kind replay; 2.0 = twice as fast).
         replay_topic: MCAP topic to play; empty = the only tracker channel.
+        tablis: the TABLIS source's configuration (kind tablis; None: defaults).
         source_name: where these values came from, for error messages.
 
     Raises:
         ConfigError: unknown kind, a missing or malformed scenario or
-            recording (naming the file and line or record), or ``tablis``.
+            recording (naming the file and line or record).
 
     """
     # Imported here so that a scenario-only process never loads the MCAP readers.
@@ -82,11 +88,7 @@ def make_source(
         recording = load_recording(Path(replay_file), topic=replay_topic)
         return ReplayPlayer(recording, ReplayConfig(speed=replay_speed))
     if kind == "tablis":
-        raise ConfigError(
-            source_name,
-            "source",
-            kind,
-            "not available yet: the TABLIS exoskeleton source comes with the TABLIS "
-            "controller (issue: TABLIS); use scenario or replay",
-        )
+        from tablis_teleop.core.operator.tablis_source import TablisSource
+
+        return TablisSource(tablis)
     raise ConfigError(source_name, "source", kind, f"not one of {list(SOURCE_KINDS)}")

@@ -1,0 +1,51 @@
+# bilateral_two_host on one host, without the link (no root needed): the same
+# nodes on loopback. The slave's chain keeps /clock; the master's side runs on
+# /master/clock (tablis_sim publishes it, tablis_controller and the prober are
+# remapped to it) and tablis_sim paces itself on the slave's /clock + 20 ms.
+# Without the link the master trails the slave only by DDS latency x RTF.
+#   ./bringup_scripts/teleop run --graph bilateral_local --duration 20 --record runs/bilateral_local
+name: bilateral_local
+description: TABLIS master (walking) + humanoid slave on one host, lockstep each, master paced on the slave.
+clock: lockstep
+robot: talos
+nodes:
+  - name: humanoid_sim
+    executable: sim.nodes.humanoid_sim
+    params: {mode: lockstep, robot: talos, scene: flat}
+    outputs: [/slave/sensors]
+  - name: slave_stabilizer
+    executable: tablis_teleop.nodes.slave_stabilizer
+    params: {mode: lockstep, robot: talos}
+    outputs: [/slave/joint_command]
+  - name: ik_smoother
+    executable: tablis_teleop.nodes.ik_smoother
+    params: {robot: talos}
+  - name: balance_assist
+    executable: tablis_teleop.nodes.balance_assist
+  - name: floor_height_detector
+    executable: tablis_teleop.nodes.floor_height_detector
+    params: {robot: talos}
+  - name: operator_tracker
+    executable: tablis_teleop.nodes.operator_tracker
+    # COM over the stance foot on the robot: TALOS half stance width 0.085 m /
+    # (scale 0.96 x TABLIS half stance width 0.17 m) (core/operator/tablis_source.py).
+    params: {source: tablis, robot: talos, tablis: {support_lateral_ratio: 0.52}}
+    outputs: [/operator/targets]
+  - name: tablis_sim
+    executable: sim.tablis.nodes.tablis_sim
+    params: {mode: lockstep, intent: walk_forward, intent_repeat: true, foot_load_n: 150.0,
+             step_length_m: 0.1, gait_period_s: 3.2, intent_start_s: 9.0,
+             clock_topic: /master/clock, pace_clock_topic: /clock, max_lead_s: 0.02}
+    outputs: [/master/joint_states]
+  - name: tablis_controller
+    executable: tablis_teleop.nodes.tablis_controller
+    remaps: {/clock: /master/clock}
+    restart: {policy: on-failure, max_restarts: 3, backoff_s: 0.5}
+    outputs: [/master/state, /master/haptic_state]
+  - name: boundary_prober
+    executable: tablis_teleop.nodes.delay_prober
+    remaps: {/clock: /master/clock}
+    params_files: [config/params/delay_prober.yaml]
+    params: {role: boundary, segments: [master, slave]}
+    restart: {policy: on-failure, max_restarts: 3, backoff_s: 0.5}
+    outputs: [/delay/statistics]

@@ -1,0 +1,101 @@
+# Thesis ch. 5-6 (Fig 5.3, 6.2-6.4): the whole bilateral system on two
+# emulated hosts joined by the Wi-Fi-like link (profile from the command line).
+#   master: TABLIS in PyBullet with a virtual operator walking forward, the
+#           1 kHz Eq 5.1 torque controller (virtual floor, odometry, force
+#           feedback from the slave's limb wrenches), the delay prober at the
+#           boundary (master segment local, slave segment across the link);
+#   slave:  the humanoid in PyBullet, its stabilizer, the IK/smoother, the
+#           balance assist, the floor-height detector and the operator
+#           tracker fed by /master/state (source tablis: world-frame hands and
+#           feet from the master's odometry; COM target from the support feet).
+#   ./bringup_scripts/teleop run --graph bilateral_two_host --link nominal --duration 20 --record runs/bilateral
+#
+# Time. Each host runs its own lockstep sim, so each has its own clock topic
+# (hosts.*.clock_topic: every node of the host gets /clock:=<it>): the
+# slave's chain follows /slave/clock exactly as in the unilateral graph and
+# never waits for the master; tablis_sim paces itself on /slave/clock
+# (pace_clock_topic) and does not step beyond it + max_lead_s; it starts its
+# time line at the slave's time, so both stamp on one time base. The slave's
+# clock reaches the master over the link and /master/state (latest-value,
+# best effort) comes back over it: a wall-clock link delay d becomes a
+# sim-time delay of only about d x RTF of the slave each way (at RTF 0.1, a
+# 1 ms nominal link is 0.1 ms of sim time; a 120 ms interference spike 12 ms).
+# The master may lead the slave clock it heard by max_lead_s (20 ms), so
+# when it keeps up the tracker gets master samples up to ~20 ms *newer* than
+# its own time (measured: age median -17 ms); when it cannot keep up (a
+# loaded machine) it trails (one run: median +28 ms, max 0.29 s). The tracker
+# reports this sim-time age (/operator/status master_sample_age_s = slave sim
+# time - the used sample's master stamp), so analyses can state it. The
+# slave-side effect of the link is thus far smaller in sim time than the
+# same wall-clock delay on a real-time robot; the probers'
+# /delay/statistics measure the wall-clock delay itself.
+name: bilateral_two_host
+description: TABLIS master (walking) on one host, humanoid slave on the other, lockstep each, link between.
+clock: lockstep
+robot: talos
+hosts:
+  master: {address: 10.231.0.1/24, clock_topic: /master/clock}
+  slave: {address: 10.231.0.2/24, clock_topic: /slave/clock}
+link: {profile: nominal}
+# Readiness outputs: only topics nobody subscribes to before their publisher
+# starts. graph_monitor decides on recording a topic when it first discovers
+# it (publisher among record_nodes?), and a readiness topic it subscribes to
+# at once: found through an earlier subscriber (humanoid_sim's command,
+# balance_assist's targets, the slave tracker's /master/state) it would be
+# watched but never recorded.
+nodes:
+  # Slave first: its sim owns the clock the master paces itself on.
+  - name: humanoid_sim
+    executable: sim.nodes.humanoid_sim
+    host: slave
+    params: {mode: lockstep, robot: talos, scene: flat}
+    outputs: [/slave/sensors]
+  - name: slave_stabilizer
+    executable: tablis_teleop.nodes.slave_stabilizer
+    host: slave
+    params: {mode: lockstep, robot: talos}
+    outputs: [/slave/stabilizer_state]
+  - name: ik_smoother
+    executable: tablis_teleop.nodes.ik_smoother
+    host: slave
+    params: {robot: talos}
+  - name: balance_assist
+    executable: tablis_teleop.nodes.balance_assist
+    host: slave
+  - name: floor_height_detector
+    executable: tablis_teleop.nodes.floor_height_detector
+    host: slave
+    params: {robot: talos}
+  - name: operator_tracker
+    executable: tablis_teleop.nodes.operator_tracker
+    host: slave
+    # COM over the stance foot on the robot: TALOS half stance width 0.085 m /
+    # (scale 0.96 x TABLIS half stance width 0.17 m) (core/operator/tablis_source.py).
+    params: {source: tablis, robot: talos, tablis: {support_lateral_ratio: 0.52}}
+    outputs: [/operator/status]
+  - name: tablis_sim
+    executable: sim.tablis.nodes.tablis_sim
+    host: master
+    # The virtual operator presses a stance foot with 150 N (thesis: ~200 N from
+    # the virtual floor), above the tracker's 50 N landing threshold; walks slowly
+    # (0.1 m per 1.6 s step) and only after intent_start_s, once the tracker's
+    # countdown (5 s) and blend (1 s) are over: the tracker takes the operator's
+    # initial pose at the end of its countdown, which must be a standing one.
+    params: {mode: lockstep, intent: walk_forward, intent_repeat: true, foot_load_n: 150.0,
+             step_length_m: 0.1, gait_period_s: 3.2, intent_start_s: 9.0,
+             pace_clock_topic: /slave/clock, max_lead_s: 0.02}
+    outputs: [/master/joint_states]
+  - name: tablis_controller
+    executable: tablis_teleop.nodes.tablis_controller
+    host: master
+    restart: {policy: on-failure, max_restarts: 3, backoff_s: 0.5}
+    outputs: [/master/haptic_state]
+  # The boundary sits on the master host: the master segment (tablis_controller's
+  # reflector) is local, the slave segment (slave_stabilizer's) crosses the link twice.
+  - name: boundary_prober
+    executable: tablis_teleop.nodes.delay_prober
+    host: master
+    params_files: [config/params/delay_prober.yaml]
+    params: {role: boundary, segments: [master, slave]}
+    restart: {policy: on-failure, max_restarts: 3, backoff_s: 0.5}
+    outputs: [/delay/statistics]
