@@ -54,6 +54,10 @@ Let ``dt`` be the step from the previous kept row's recorded time:
 Gaps up to ``max_gap_s`` are kept: a 0.5 s tracker dropout in a recording
 plays back as a 0.5 s dropout.
 
+The player's ``description`` (the tracker node's start log line and its
+status ``source`` value) counts the re-timed jumps (naming the first lines or
+records) and the dropped duplicates.
+
 Playback: :class:`ReplayPlayer` returns, at playback time ``t``, the last
 sample recorded at or before ``t0 + speed · t`` (no interpolation, so gaps
 stay gaps), with its own time on the playback time line. After the last
@@ -623,7 +627,17 @@ class ReplayPlayer(OperatorSource):
         self.recording = recording
         self.config = config or ReplayConfig()
         self.description = f"replay {recording.path} ({len(recording)} samples, "
-        self.description += f"{recording.duration_s:.2f} s, speed {self.config.speed:g})"
+        self.description += f"{recording.duration_s:.2f} s, speed {self.config.speed:g}"
+        # What loading repaired, so a log or status reader sees the file was not clean.
+        if recording.clock_jumps:
+            where = ", ".join(j.location for j in recording.clock_jumps[:3])
+            more = ", …" if len(recording.clock_jumps) > 3 else ""
+            n = len(recording.clock_jumps)
+            self.description += f", {n} clock jump{'s' * (n > 1)} re-timed ({where}{more})"
+        if recording.duplicates_dropped:
+            n = recording.duplicates_dropped
+            self.description += f", {n} duplicate time{'s' * (n > 1)} dropped"
+        self.description += ")"
         self._index = -1
         self._sample: OperatorSample | None = None
 

@@ -22,6 +22,7 @@ from tablis_teleop.core.operator.replay import (
 from tablis_teleop.core.operator.sample import OperatorSample
 from tablis_teleop.core.operator.scenarios import make_scenario
 from tablis_teleop.core.operator.source import make_source
+from tablis_teleop.core.operator.tablis_source import TablisSource
 
 
 def _samples(n: int = 50, dt_s: float = 0.011, t0_s: float = 100.0) -> list[OperatorSample]:
@@ -204,6 +205,13 @@ def test_clock_jumps_are_retimed_and_gaps_kept(tmp_path):
     mcap_recording = load_mcap(write_mcap(tmp_path / "jumps.mcap", samples))
     _assert_same(mcap_recording, kept, expected_t)
     assert mcap_recording.clock_jumps[0].location == "record 5"
+    # The player's description (node log, status "source") says what loading repaired.
+    described = ReplayPlayer(recording).description
+    assert "2 clock jumps re-timed (line 6, line 11)" in described
+    assert "1 duplicate time dropped" in described
+    assert "1 clock jump re-timed (line 4)" in ReplayPlayer(load_csv(ahead)).description
+    clean = ReplayPlayer(load_csv(write_csv(tmp_path / "clean.csv", base[:4]))).description
+    assert "re-timed" not in clean and "dropped" not in clean
 
 
 def test_player_plays_at_recorded_and_scaled_speed(tmp_path):
@@ -231,8 +239,8 @@ def test_make_source_kinds(tmp_path):
     assert isinstance(source, ReplayPlayer) and source.config.speed == 0.5
     assert "rec.csv" in source.description
     assert make_source("scenario", scenario="high_kick").name == "high_kick"
-    with pytest.raises(ConfigError, match="not available yet"):
-        make_source("tablis")
+    # The exoskeleton source (its own tests: test_tablis_source.py) is built by kind too.
+    assert isinstance(make_source("tablis"), TablisSource)
     with pytest.raises(ConfigError) as err:
         make_source("replay", replay_file="")
     assert err.value.key == "replay_file"
