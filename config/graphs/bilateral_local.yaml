@@ -25,6 +25,12 @@ nodes:
   - name: floor_height_detector
     executable: tablis_teleop.nodes.floor_height_detector
     params: {robot: talos}
+  # Mode manager: serves /teleop/set_mode (SetTeleopMode), publishes /teleop/mode;
+  # UNKNOWN_TERRAIN sets balance_assist's unknown_terrain parameter.
+  - name: teleop_mode
+    executable: tablis_teleop.nodes.teleop_mode
+    # (no readiness output: /teleop/mode is latched, published once at start)
+    params: {initial_state: SYNC, balance_node: balance_assist}
   - name: operator_tracker
     executable: tablis_teleop.nodes.operator_tracker
     # COM over the stance foot on the robot: TALOS half stance width 0.085 m /

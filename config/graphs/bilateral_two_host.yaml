@@ -37,12 +37,9 @@ hosts:
   master: {address: 10.231.0.1/24, clock_topic: /master/clock}
   slave: {address: 10.231.0.2/24, clock_topic: /slave/clock}
 link: {profile: nominal}
-# Readiness outputs: only topics nobody subscribes to before their publisher
-# starts. graph_monitor decides on recording a topic when it first discovers
-# it (publisher among record_nodes?), and a readiness topic it subscribes to
-# at once: found through an earlier subscriber (humanoid_sim's command,
-# balance_assist's targets, the slave tracker's /master/state) it would be
-# watched but never recorded.
+# Readiness outputs: a topic graph_monitor first finds through a subscriber
+# (before its publisher exists) is watched at once and recorded as soon as
+# its publisher, one of the host's recorded nodes, shows up.
 nodes:
   # Slave first: its sim owns the clock the master paces itself on.
   - name: humanoid_sim
@@ -66,6 +63,13 @@ nodes:
     executable: tablis_teleop.nodes.floor_height_detector
     host: slave
     params: {robot: talos}
+  # Mode manager: serves /teleop/set_mode (SetTeleopMode), publishes /teleop/mode;
+  # UNKNOWN_TERRAIN sets balance_assist's unknown_terrain parameter.
+  - name: teleop_mode
+    executable: tablis_teleop.nodes.teleop_mode
+    host: slave
+    # (no readiness output: /teleop/mode is latched, published once at start)
+    params: {initial_state: SYNC, balance_node: balance_assist}
   - name: operator_tracker
     executable: tablis_teleop.nodes.operator_tracker
     host: slave

@@ -12,8 +12,8 @@ output stays finite, targets, commanded COM, hands and joints change by a
 bounded amount per control cycle, the targets hold or are exactly on the
 retargeted clean motion, and the tracker's status shows the case was
 detected. A malformed file is a separate, fast test: an error naming the
-file, line and column; exit code 2 before any robot node starts is the
-requirement (a strict xfail until the orchestrator checks sources first).
+file, line and column, and exit code 2 before any robot node starts (the
+orchestrator runs the tracker's ``preflight`` hook while planning).
 """
 
 from __future__ import annotations
@@ -461,12 +461,6 @@ def test_malformed_replay_file_fails_the_run_naming_file_line_and_column(malform
     assert "phase countdown" not in output  # no operator target was ever produced
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="the orchestrator starts humanoid_sim, slave_stabilizer, ik_smoother and "
-    "balance_assist before operator_tracker loads its file, and reports a node's "
-    "configuration error as exit 1: needs a pre-start source check (see the issue 6 note)",
-)
 @pytest.mark.timeout(300)
 def test_malformed_replay_file_exits_2_before_any_robot_node_starts(malformed_run):
     path, result = malformed_run

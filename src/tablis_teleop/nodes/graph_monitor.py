@@ -70,6 +70,7 @@ class GraphMonitor(Node):
         self.config = declare_params(self, GraphMonitorConfig).config
         self.recorder = BagRecorder(self.config.bag_path) if self.config.bag_path else None
         self._subs: dict[str, object] = {}
+        self._recorded: set[str] = set()
         self._outputs_seen: set[str] = set()
         self._last_report = ""
         self._sim_time_s: float | None = None
@@ -96,6 +97,8 @@ class GraphMonitor(Node):
             record = False
         if not record and topic not in self.config.expected_outputs:
             return
+        if record:
+            self._recorded.add(topic)
         events = SubscriptionEventCallbacks(
             message_lost=(
                 lambda info, t=topic: self.recorder.count_lost(t, info.total_count_change)
@@ -121,7 +124,15 @@ class GraphMonitor(Node):
         for topic, types in self.get_topic_names_and_types():
             if topic not in self._subs and types:
                 self._subscribe(topic, types[0])
+            elif topic in self._subs and topic not in self._recorded and self._should_record(topic):
+                # Watched for readiness before its publisher was known (a
+                # subscriber made the topic appear first): now record it too.
+                self.destroy_subscription(self._subs.pop(topic))
+                self._subscribe(topic, types[0])
         self._report()
+
+    def _should_record(self, topic: str) -> bool:
+        return self.recorder is not None and self._wanted(topic)
 
     def _report(self) -> None:
         nodes = sorted(

@@ -113,6 +113,18 @@ class OperatorTrackerNodeConfig:
 CONFIG = OperatorTrackerNodeConfig
 
 
+def preflight(config: OperatorTrackerNodeConfig) -> None:
+    """Orchestrator hook before any node starts: a recorded source must load.
+
+    Raises the source's ConfigError (file, line, reason). Live sources
+    (tablis) have nothing to check before they run.
+    """
+    if config.source in ("scenario", "replay"):
+        make_source(config.source, scenario=config.scenario, replay_file=config.replay_file,
+                    replay_speed=config.replay_speed, replay_topic=config.replay_topic,
+                    tablis=config.tablis, source_name="operator_tracker parameters")  # fmt: skip
+
+
 class OperatorTrackerNode(Node):
     """See module docstring."""
 

@@ -104,6 +104,19 @@ def _check_layer(cls: type, layer: Layer, node: NodeSpec) -> None:
         raise ConfigError(layer.source, f"{node.name}.{exc.key}", exc.value, exc.reason) from None
 
 
+def _preflight(cls: type, merged: Mapping[str, Any], node: NodeSpec) -> None:
+    """Run the node module's ``preflight(config)`` hook, if it has one.
+
+    A hook checks what the node would otherwise only find after start (a
+    replay file that does not parse, say), so the run stops with the file,
+    line and reason before any node of the graph has started.
+    """
+    hook = getattr(importlib.import_module(node.executable), "preflight", None)
+    if hook is not None:
+        values = {k: v for k, v in merged.items() if k != "use_sim_time"}
+        hook(config_from_mapping(cls, nest(values), "merged parameters of " + node.name))
+
+
 def parse_set(arg: str) -> tuple[str, str, Any]:
     """``node.key=value`` (value parsed as YAML) -> (node, key, value)."""
     target, sep, raw = arg.partition("=")
@@ -165,6 +178,7 @@ def resolve_params(
         merged.update(layer.values)
     if cls is not None:
         _check_layer(cls, Layer("merged parameters of " + node.name, merged), node)
+        _preflight(cls, merged, node)
     if graph.clock == "lockstep":
         merged["use_sim_time"] = True
     return merged

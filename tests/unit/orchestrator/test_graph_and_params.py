@@ -203,3 +203,18 @@ def test_lockstep_duration_counts_the_slowest_hosts_clock():
                       '"sim_time_s": 11.5}}')  # fmt: skip
     assert readiness.sim_elapsed_s({"slave": 2.0, "master": 0.0}) == pytest.approx(10.0)
     assert readiness.sim_elapsed_s({"slave": 0.0, "master": 0.0}) == pytest.approx(11.5)
+
+
+def test_preflight_stops_the_plan_on_a_malformed_replay_file(tmp_path):
+    bad = tmp_path / "bad.csv"
+    bad.write_text("t_s,head_x\n0.0,oops\n")
+    with pytest.raises(ConfigError) as err:
+        make_plan(RunOptions(graph="unilateral", sets=(
+            "operator_tracker.source=replay", f"operator_tracker.replay_file={bad}")))  # fmt: skip
+    assert str(bad) in err.value.source, err.value
+    assert "line" in str(err.value), err.value
+
+
+def test_preflight_passes_for_the_shipped_scenarios():
+    plan = make_plan(RunOptions(graph="unilateral", scenario="walk_forward"))
+    assert any(p.name == "operator_tracker" for p in plan.nodes)

@@ -1,0 +1,45 @@
+"""graph_monitor: a topic watched for readiness is recorded once its recorded publisher appears."""
+
+from __future__ import annotations
+
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from std_msgs.msg import String
+
+from tablis_teleop.analysis.bags import read_topics
+from tablis_teleop.nodes.graph_monitor import GraphMonitor
+
+TOPIC = "/master/state_like"
+
+
+def test_subscriber_first_then_recorded_publisher(ros, tmp_path):
+    bag = tmp_path / "bag"
+    # A subscriber makes the topic appear before anyone publishes it (a
+    # cross-host reader does this in the bilateral graph).
+    ros.probe.create_subscription(String, TOPIC, lambda _m: None, 10)
+    monitor = ros.add(GraphMonitor, parameter_overrides=[
+        Parameter("bag_path", value=str(bag)),
+        Parameter("record_nodes", value=["/talker"]),
+        Parameter("expected_outputs", value=[TOPIC]),
+        Parameter("report_period_s", value=0.1),
+    ])  # fmt: skip
+    ros.spin_for(0.5)  # the monitor sees the topic with no publisher: watch only
+    talker = ros.add(lambda **kw: Node("talker", **kw))
+    pub = talker.create_publisher(String, TOPIC, 10)
+    sent = 0
+
+    def recorded_some() -> bool:
+        nonlocal sent
+        pub.publish(String(data=f"m{sent}"))
+        sent += 1
+        return TOPIC in monitor._recorded and sent > 30
+
+    assert ros.spin_until(recorded_some, timeout_s=10.0)
+    for k in range(20):  # after the switch, every message goes into the bag
+        pub.publish(String(data=f"after{k}"))
+        ros.spin_for(0.02)
+    monitor.destroy_node()  # closes the bag
+    messages = [m for _h, topic, _t, m in read_topics(bag, (TOPIC,)) if topic == TOPIC]
+    assert [m.data for m in messages if m.data.startswith("after")] == [
+        f"after{k}" for k in range(20)
+    ]
