@@ -7,24 +7,47 @@ call, for long or swept experiments (thesis Fig 3.11-3.13 ablation):
 1. sensors(t) of the sim;
 2. the operator scenario sampled at t, through :class:`OperatorTracker`;
 3. :class:`BalanceAssist` with the previous cycle's smoothed ZMP reference,
-   the measured ZMP and foot contacts;
+   the measured ZMP and foot contacts. The measured ZMP is the stabilizer's
+   (previous cycle): the sole wrenches at the sole poses the *command* gives
+   the loaded feet, i.e. in the assist's world, as the thesis' robot measures
+   it relative to its feet. The simulator's world-frame ZMP drifts away from
+   the assist's feet when the robot slides (0.1 m over the 66 s sweep), which
+   made every lift-off check fail on one side and pass on the other;
 4. the IK/smoother pipeline, the command guard and the stabilizer of
    :class:`sim.scenarios.SlaveLoop`; physics stepped to t + 2 ms.
+
+The assist's settings are the node's robot layer (``balance.*`` of
+``config/params/robots/talos.yaml``). ``internals = True`` records the
+assist's foot modes, extended DCM, CCM, ZMPs, velocity scale and the true COM
+per cycle for diagnosis.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
+import yaml
 
 from sim.scenarios import SlaveLoop, command_from_pipeline
 from sim.world import NS_PER_S, WorldConfig
 from tablis_teleop.core.balance.assist import BalanceAssist, BalanceConfig, MeasuredContacts
+from tablis_teleop.core.config import config_from_mapping
 from tablis_teleop.core.errors import InputRejected
 from tablis_teleop.core.kinematics.whole_body_ik import ik_targets_from_whole_body_targets
 from tablis_teleop.core.operator.scenarios import Scenario, scenario_from_file
 from tablis_teleop.core.operator.tracker import OperatorTracker, TrackerConfig
+
+REPO = Path(__file__).resolve().parents[1]
+ROBOT_PARAMS = REPO / "config" / "params" / "robots" / "talos.yaml"
+
+
+def robot_balance_config(path: Path = ROBOT_PARAMS, **overrides: object) -> BalanceConfig:
+    """The balance_assist node's robot layer (``balance.*`` of ``path``) as a BalanceConfig."""
+    layer = yaml.safe_load(path.read_text())["balance_assist"]["ros__parameters"]["balance"]
+    return config_from_mapping(BalanceConfig, {**layer, **overrides}, source=str(path))
+
 
 # Talos soles (config/robots/talos.yaml; the robot layer of the balance_assist node).
 TALOS_SOLE = {"sole_x_min_m": -0.105, "sole_x_max_m": 0.105, "sole_y_min_m": -0.065,
@@ -38,23 +61,37 @@ class UnilateralTrace:
     t_s: list[float] = field(default_factory=list)
     foot_height_m: list[tuple[float, float]] = field(default_factory=list)  # left, right (true)
     foot_fz_n: list[tuple[float, float]] = field(default_factory=list)
+    assisted_foot_height_m: list[tuple[float, float]] = field(default_factory=list)  # left, right
     com_y_m: list[float] = field(default_factory=list)
     input_com_y_m: list[float] = field(default_factory=list)
     fall_time_s: float | None = None
+    # Assist internals (y on the floor, m) and the sim's truth, per cycle (``internals=True``).
+    foot_modes: list[tuple[int, int]] = field(default_factory=list)  # FootMode (right, left)
+    commanded_foot_height_m: list[tuple[float, float]] = field(default_factory=list)
+    extended_dcm_y_m: list[float] = field(default_factory=list)
+    ccm_y_m: list[float] = field(default_factory=list)
+    zmp_ref_y_m: list[float] = field(default_factory=list)  # smoothed command (IK/smoother)
+    zmp_measured_y_m: list[float] = field(default_factory=list)  # stabilizer's, assist world
+    com_velocity_scale: list[float] = field(default_factory=list)
+    true_com_y_m: list[float] = field(default_factory=list)
 
 
 class UnilateralLoop:
     """Scenario + tracker + assist on top of a :class:`SlaveLoop` (see module docstring)."""
 
     def __init__(self, scenario: str | Scenario, limit_mode: str = "dcm_ccm_lpf",
-                 world_config: WorldConfig | None = None) -> None:  # fmt: skip
+                 world_config: WorldConfig | None = None,
+                 balance_config: BalanceConfig | None = None) -> None:  # fmt: skip
         self.slave = SlaveLoop(world_config)
         self.scenario = scenario_from_file(scenario) if isinstance(scenario, str) else scenario
         self.tracker = OperatorTracker(self.slave.initial_targets, TrackerConfig())
-        self.assist = BalanceAssist(BalanceConfig(**TALOS_SOLE))
+        self.assist = BalanceAssist(balance_config or robot_balance_config())
         self.assist.set_limit_mode(limit_mode)
         self._zmp_ref: np.ndarray | None = None
+        self._zmp_measured: np.ndarray | None = None
         self._last_t: float | None = None
+        self.internals = False  # record the assist internals in the trace (slower)
+        self._assisted_feet = (0.0, 0.0)
 
     def cycle(self, trace: UnilateralTrace | None = None) -> None:
         """One 2 ms control period."""
@@ -65,11 +102,12 @@ class UnilateralLoop:
         out = self.tracker.step(t, self.scenario.sample(t))
         contacts = MeasuredContacts(right_in_contact=sensors.right_foot.in_contact,
                                     left_in_contact=sensors.left_foot.in_contact)  # fmt: skip
-        measured = sensors.zmp_measured_m if sensors.zmp_measured_valid else None
+        measured = self._zmp_measured
         dt = slave.dt if self._last_t is None else t - self._last_t
         self._last_t = t
+        state = None
         try:
-            assisted, _state = self.assist.step(
+            assisted, state = self.assist.step(
                 t, dt, out.targets, self._zmp_ref, measured, contacts
             )
         except InputRejected:
@@ -88,6 +126,8 @@ class UnilateralLoop:
         feet = (sensors.left_foot.in_contact, sensors.right_foot.in_contact)
         effective = slave.guard.effective(t_ns, slave.dt, feet)
         result = slave.stabilizer.step(sensors, effective, slave.dt)
+        valid = result.state.zmp_measured_valid
+        self._zmp_measured = np.array(result.state.zmp_measured_m) if valid else None
         world.set_joint_targets(
             result.positions_rad, result.velocities_radps, slave.robot.joint_names
         )
@@ -100,9 +140,26 @@ class UnilateralLoop:
             trace.foot_fz_n.append((float(sensors.left_foot.force_world_n[2]),
                                     float(sensors.right_foot.force_world_n[2])))  # fmt: skip
             trace.input_com_y_m.append(float(out.targets.com.position_m[1]))
+            if assisted is not None:
+                self._assisted_feet = (float(assisted.left_foot.position_m[2]),
+                                       float(assisted.right_foot.position_m[2]))  # fmt: skip
+            trace.assisted_foot_height_m.append(self._assisted_feet)
             trace.com_y_m.append(float(assisted.com.position_m[1]) if assisted else np.nan)
+            if self.internals and state is not None:
+                self._record_internals(trace, state)
             if trace.fall_time_s is None and world.fallen:
                 trace.fall_time_s = t
+
+    def _record_internals(self, trace: UnilateralTrace, state) -> None:
+        trace.foot_modes.append((int(state.foot_modes[0]), int(state.foot_modes[1])))
+        trace.commanded_foot_height_m.append(state.foot_height_m)
+        trace.extended_dcm_y_m.append(float(state.extended_dcm_xy[1]))
+        trace.ccm_y_m.append(float(state.ccm_xy[1]))
+        trace.zmp_ref_y_m.append(float(state.zmp_ref_xy[1]))
+        meas = state.zmp_measured_xy
+        trace.zmp_measured_y_m.append(np.nan if meas is None else float(meas[1]))
+        trace.com_velocity_scale.append(float(state.com_velocity_scale))
+        trace.true_com_y_m.append(float(self.slave.world.ground_truth().com_m[1]))
 
     def run(self, duration_s: float, stop_on_fall: bool = True) -> UnilateralTrace:
         """Run for ``duration_s`` of sim time; stops early after a fall."""

@@ -99,3 +99,34 @@ def test_ablation_mode_switches_live(ros, chain):
     assert node.assist.limit_mode.value == "lpf_only"
     result = node.set_parameters([Parameter("limit_mode", value="magic")])[0]
     assert not result.successful and "not one of" in result.reason
+
+
+def test_landing_speed_and_com_cutoff_are_live(ros, chain):
+    node, _pub, _out, _states = chain
+    changes = [Parameter("balance.max_landing_speed_mps", value=0.25),
+               Parameter("balance.com_cutoff_hz", value=0.7)]  # fmt: skip
+    assert all(r.successful for r in node.set_parameters(changes))
+    assert node.assist.config.max_landing_speed_mps == 0.25
+    assert node.assist.config.com_cutoff_hz == 0.7
+    # The unknown-terrain switch uses its own pair (thesis 6.2: 0.1 m/s, 0.4 Hz).
+    assert node.set_parameters([Parameter("unknown_terrain", value=True)])[0].successful
+    assert node.assist.unknown_terrain_mode
+    assert node.assist._max_landing_speed_mps() == 0.1
+    result = node.set_parameters([Parameter("balance.com_cutoff_hz", value=-1.0)])[0]
+    assert not result.successful and node.assist.config.com_cutoff_hz == 0.7
+
+
+def test_measured_zmp_comes_from_the_stabilizer_state(ros, chain):
+    node, _pub, _out, _states = chain
+    from tablis_interfaces.msg import StabilizerState
+
+    from tablis_teleop.nodes.balance_assist import STABILIZER_TOPIC
+
+    pub = ros.publisher(StabilizerState, STABILIZER_TOPIC, STREAM_QOS)
+    msg = StabilizerState()
+    msg.zmp_measured.x, msg.zmp_measured.y, msg.zmp_measured_valid = 0.01, 0.05, True
+    assert ros.spin_until(lambda: (pub.publish(msg), node._measured_zmp is not None)[1],
+                          timeout_s=5.0)  # fmt: skip
+    assert np.allclose(node._measured_zmp[:2], (0.01, 0.05))
+    msg.zmp_measured_valid = False  # no loaded sole: no measured ZMP for the landing decision
+    assert ros.spin_until(lambda: (pub.publish(msg), node._measured_zmp is None)[1], timeout_s=5.0)

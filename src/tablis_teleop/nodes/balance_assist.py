@@ -4,7 +4,11 @@ Topics:
     in   /operator/targets            WholeBodyTargets, operator intent (world frame)
     in   /slave/whole_body_command    WholeBodyCommand: its zmp_ref (smoothed command of the
                                       previous cycle; flow step 8 feedback)
-    in   /slave/sensors               SlaveSensors: measured ZMP and foot contacts
+    in   /slave/sensors               SlaveSensors: foot contacts
+    in   /slave/stabilizer_state      StabilizerState: measured ZMP, from the sole wrenches at
+                                      the commanded sole poses (the assist's world; the
+                                      simulator's world ZMP drifts off it when the robot
+                                      slides)
     in   /slave/floor_heights         FloorHeights (optional; floor under each foot)
     out  /slave/assisted_targets      WholeBodyTargets: COM/feet made dynamically feasible
     out  /slave/balance_state         BalanceState: PSR, DCM, extended DCM, CCM, ZMPs, feet
@@ -17,8 +21,12 @@ feet land, after the core's input timeout).
 Parameters: limit_mode (none | lpf_only | dcm_ccm_lpf: the Fig 3.11-3.13
 ablation), unknown_terrain, rate_hz, watchdog_periods, and every
 BalanceConfig field under ``balance.`` (sole size from the robot layer,
-config/params/robots/<robot>.yaml). limit_mode and unknown_terrain can be
-changed live.
+config/params/robots/<robot>.yaml). Live: limit_mode, unknown_terrain, and the
+terrain settings balance.max_landing_speed_mps (V_f_max, 0.4 m/s),
+balance.com_cutoff_hz (extra COM low-pass, 1.0 Hz) and their unknown-terrain
+values balance.unknown_terrain_landing_speed_mps (0.1 m/s) and
+balance.unknown_terrain_com_cutoff_hz (0.4 Hz); other balance.* changes take
+effect at the next start.
 
 Bad input: non-finite or out-of-order operator samples, unusable targets are
 rejected (counted in BalanceState.rejected_inputs, throttled warning) and the
@@ -37,6 +45,7 @@ from tablis_interfaces.msg import (
     BalanceState,
     FloorHeights,
     SlaveSensors,
+    StabilizerState,
     WholeBodyCommand,
     WholeBodyTargets,
 )
@@ -53,6 +62,7 @@ from tablis_teleop.nodes.params import declare_params
 OPERATOR_TOPIC = "/operator/targets"
 COMMAND_TOPIC = "/slave/whole_body_command"
 SENSORS_TOPIC = "/slave/sensors"
+STABILIZER_TOPIC = "/slave/stabilizer_state"
 FLOOR_TOPIC = "/slave/floor_heights"
 ASSISTED_TOPIC = "/slave/assisted_targets"
 STATE_TOPIC = "/slave/balance_state"
@@ -103,6 +113,9 @@ class BalanceAssistNode(Node):
             ),
             self.create_subscription(WholeBodyCommand, COMMAND_TOPIC, self._on_command, STREAM_QOS),
             self.create_subscription(SlaveSensors, SENSORS_TOPIC, self._on_sensors, STREAM_QOS),
+            self.create_subscription(
+                StabilizerState, STABILIZER_TOPIC, self._on_stabilizer, STREAM_QOS
+            ),
             self.create_subscription(FloorHeights, FLOOR_TOPIC, self._on_floor, STREAM_QOS),
         ]
         self._watchdog = self.create_timer(1.0 / c.rate_hz, self._on_watchdog)
@@ -111,14 +124,20 @@ class BalanceAssistNode(Node):
     def _on_params(self, config: BalanceAssistNodeConfig) -> None:
         self.assist.set_limit_mode(config.limit_mode)
         self.assist.set_unknown_terrain_mode(config.unknown_terrain)
+        b = config.balance
+        self.assist.set_terrain_parameters(b.max_landing_speed_mps, b.com_cutoff_hz,
+                                           b.unknown_terrain_landing_speed_mps,
+                                           b.unknown_terrain_com_cutoff_hz)  # fmt: skip
 
     # --- feedback ---------------------------------------------------------------
     def _on_command(self, msg: WholeBodyCommand) -> None:
         self._zmp_ref = xyz(msg.zmp_ref)
 
     def _on_sensors(self, msg: SlaveSensors) -> None:
-        self._measured_zmp = xyz(msg.zmp_measured) if msg.zmp_measured_valid else None
         self._wrenches = (bool(msg.left_foot.in_contact), bool(msg.right_foot.in_contact))
+
+    def _on_stabilizer(self, msg: StabilizerState) -> None:
+        self._measured_zmp = xyz(msg.zmp_measured) if msg.zmp_measured_valid else None
 
     def _on_floor(self, msg: FloorHeights) -> None:
         self._floors = from_msg(msg)

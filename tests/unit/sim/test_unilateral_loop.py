@@ -1,6 +1,7 @@
 """The one-process unilateral chain runs the nodes' cores in the graph's order."""
 
 import numpy as np
+import pytest
 
 from sim.unilateral import UnilateralLoop
 from tablis_teleop.benchmarks.ablation import analyse
@@ -17,3 +18,20 @@ def test_short_stepping_run_is_finite_and_standing():
     assert np.allclose(total, 885.6, rtol=0.1)
     result = analyse("dcm_ccm_lpf", loop, trace)
     assert result["fell"] is False and result["steps"] == 0  # countdown: nothing moves yet
+
+
+@pytest.mark.timeout(300)
+def test_assisted_stepping_in_place_steps_without_falling():
+    """Fig 3.11-3.13, first 16 s (0.1-0.25 Hz) of the dcm_ccm_lpf sweep in lockstep sim."""
+    loop = UnilateralLoop("step_in_place_rising", limit_mode="dcm_ccm_lpf")
+    loop.internals = True
+    trace = loop.run(16.0)
+    result = analyse("dcm_ccm_lpf", loop, trace)
+    assert result["fell"] is False
+    assert result["steps"] >= 1  # the assist lifts a foot and the sim sees it > 2 cm up
+    # Assist internals: the measured ZMP is in the assist's world (the stabilizer's), and
+    # the commanded ZMP after IK/smoother stays within 0.1 m of the feet's outer edges
+    # (regression: hands jumping with the operator's torso made it swing 0.3 m out).
+    zmp_ref = np.asarray(trace.zmp_ref_y_m)
+    assert np.abs(zmp_ref).max() < 0.15 + 0.1
+    assert np.isfinite(np.asarray(trace.extended_dcm_y_m)).all()

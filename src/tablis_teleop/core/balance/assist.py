@@ -16,7 +16,10 @@ both feet, in the order of the thesis control flow (3.2.2):
    velocity).
 4. limit the COM velocity so the extended DCM and the CCM stay inside the
    Predicted Support Region, then the extra COM low-pass and the output guard
-   (:mod:`.com_limiter`).
+   (:mod:`.com_limiter`). Hands and head ride on the assisted torso (ours,
+   ``limbs_follow_com``): the horizontal COM displacement the limit removed
+   from the operator's torso is removed from them too, so a hand carried by
+   the operator's torso does not jump ahead of the robot's.
 8. the measured ZMP passed in is used for the next cycle's landing decision
    (the decision of this cycle uses the previous output's extended DCM and the
    ZMP of the smoothed command, which lags by the IK/smoother).
@@ -137,6 +140,7 @@ class BalanceConfig:
     )
     com_cutoff_hz: float = param(1.0, "extra COM low-pass cutoff [impl]", lo=0.01, hi=50.0)
     com_filter_q: float = param(0.5, "extra COM low-pass Q (0.5: no overshoot)", lo=0.1, hi=2.0)
+    limbs_follow_com: bool = param(True, "hands and head move with the assisted COM (ours)")
     max_landing_speed_mps: float = param(0.4, "V_f_max, mean downward foot speed", lo=0.01, hi=5.0)
     unknown_terrain_mode: bool = param(False, "start in unknown-terrain mode (thesis 6.2)")
     unknown_terrain_landing_speed_mps: float = param(
@@ -150,6 +154,9 @@ class BalanceConfig:
         0.02, "ZMP depth in support foot to lift [impl]", lo=0.0, hi=0.1
     )
     swing_release_hysteresis_m: float = param(0.01, "ZMP lift/land band", lo=0.0, hi=0.1)
+    forced_landing_zmp_persistence_s: float = param(
+        0.04, "ZMP landing trigger must hold this long (ours)", lo=0.0, hi=0.5
+    )
     landing_gain_per_s: float = param(4.0, "k0 of the landing limit [impl]", lo=0.1, hi=100.0)
     landing_penalty_distance_m: float = param(0.2, "penalty-1 COM distance [impl]", lo=0.0, hi=1.0)
     landing_penalty_gain_per_m: float = param(5.0, "penalty slope [impl]", lo=0.0, hi=100.0)
@@ -530,7 +537,10 @@ class BalanceAssist:
         )
         self._feet_machine = SwingFootStateMachine(
             ForcedLandingConfig(
-                cfg.swing_lock_margin_m, cfg.swing_release_hysteresis_m, cfg.forced_landing_enabled
+                cfg.swing_lock_margin_m,
+                cfg.swing_release_hysteresis_m,
+                cfg.forced_landing_enabled,
+                cfg.forced_landing_zmp_persistence_s,
             )
         )
         self._intent = (
@@ -581,6 +591,36 @@ class BalanceAssist:
     def set_unknown_terrain_mode(self, enabled: bool) -> None:
         """Unknown-terrain mode (thesis 6.2): V_f_max 0.4 → 0.1 m/s, COM cutoff 1.0 → 0.4 Hz."""
         self._unknown_terrain = bool(enabled)
+        self._com.set_cutoff(self._com_cutoff_hz())
+
+    def set_terrain_parameters(
+        self,
+        max_landing_speed_mps: float,
+        com_cutoff_hz: float,
+        unknown_terrain_landing_speed_mps: float | None = None,
+        unknown_terrain_com_cutoff_hz: float | None = None,
+    ) -> None:
+        """Change ``V_f_max`` and the extra COM low-pass cutoff at run time.
+
+        Normal and unknown-terrain values; None keeps one. The COM filter keeps
+        its state (no jump).
+
+        Raises:
+            ConfigError: if a value is out of its :class:`BalanceConfig` range.
+
+        """
+        cfg = self.config
+        self.config = dataclasses.replace(
+            cfg,
+            max_landing_speed_mps=max_landing_speed_mps,
+            com_cutoff_hz=com_cutoff_hz,
+            unknown_terrain_landing_speed_mps=cfg.unknown_terrain_landing_speed_mps
+            if unknown_terrain_landing_speed_mps is None
+            else unknown_terrain_landing_speed_mps,
+            unknown_terrain_com_cutoff_hz=cfg.unknown_terrain_com_cutoff_hz
+            if unknown_terrain_com_cutoff_hz is None
+            else unknown_terrain_com_cutoff_hz,
+        )
         self._com.set_cutoff(self._com_cutoff_hz())
 
     # ------------------------------------------------------------------- set-up
@@ -927,6 +967,7 @@ class BalanceAssist:
             self._extended_dcm_xy,
             measured_contact,
             timed_out,
+            dt,
         )
         counters["forced_landings"] = self._feet_machine.forced_landings
 
@@ -1034,6 +1075,18 @@ class BalanceAssist:
         self._extended_dcm_xy = ext_dcm
         self._last_t_s = t_s
 
+        if cfg.limbs_follow_com and not timed_out:
+            # Hands and head ride on the assisted torso: the operator's torso displacement the
+            # COM limit removed is removed from them too (horizontal part; the height clamp is
+            # a workspace limit the hands may reach past). Without it, hands carried by a
+            # jumping operator torso jump; the smoother then slows every joint to the arm's
+            # pace (T = max_i T_i), the IK posture's COM lags the assisted COM by 1-2 cm and
+            # catches up with a ZMP spike 0.3-0.5 m outside the feet (Fig 3.11 sweep).
+            shift = np.array([result.com_m[0] - com_target[0], result.com_m[1] - com_target[1],
+                              0.0])  # fmt: skip
+            rhand = (np.asarray(rhand[0], dtype=float) + shift, rhand[1])
+            lhand = (np.asarray(lhand[0], dtype=float) + shift, lhand[1])
+            head = (np.asarray(head[0], dtype=float) + shift, head[1])
         output = self._assemble_output(
             sample.source, result.com_m, com_q, head, rhand, lhand, contact
         )

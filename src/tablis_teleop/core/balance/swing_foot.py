@@ -14,6 +14,14 @@ smoothed command (after IK and the joint smoother), (b) the measured ZMP and
   leaves ``o``, on the side of ``f`` (thesis: lowering only helps when the
   point swings toward the swing foot). A foot the operator puts down
   descends as ``LANDING`` and may rise again if the operator lifts it.
+* *persistence* (ours): the ZMP triggers of *lower now* must hold for
+  ``zmp_persistence_s`` (0.04 s) before the foot is sent down. The ZMP of
+  the smoothed command is a second difference of the IK posture's COM: a
+  leg that starts to move makes sub-millimetre COM transients of the IK and
+  smoother that swing it by 5-10 cm for 20-40 ms (measured at the lift-off
+  of the high kick on Talos), which would force every fast lift down at
+  once. The extended-DCM trigger, computed from the assist's own smooth
+  output, stays immediate, and so does the lock before lift-off.
 * *hysteresis*: besides the two thresholds for the ZMP, a forced landing is
   latched: the foot goes all the way down and stays until the operator has put
   the foot down once (intent landed) — otherwise a foot held up by the
@@ -177,12 +185,15 @@ class ForcedLandingConfig:
             ``lock_margin_m − hysteresis_m`` of the support foot's edge.
         enabled: False turns locking and forced landing off (ablation); the
             one-foot-on-the-floor rule stays.
+        zmp_persistence_s: a ZMP must meet the *lower now* condition this long
+            (summed cycle ``dt``) before it forces the landing (0: at once).
 
     """
 
     lock_margin_m: float = 0.02
     hysteresis_m: float = 0.01
     enabled: bool = True
+    zmp_persistence_s: float = 0.0
 
 
 def _toward(point: np.ndarray, support_center: np.ndarray, swing_center: np.ndarray) -> bool:
@@ -204,6 +215,7 @@ class SwingFootStateMachine:
         self.config = config or ForcedLandingConfig()
         self._modes = [FootMode.SUPPORT, FootMode.SUPPORT]
         self._latched = [True, True]
+        self._zmp_trigger_s = [0.0, 0.0]  # how long the ZMP trigger of each foot has held
         self.forced_landings = 0
 
     @property
@@ -220,6 +232,7 @@ class SwingFootStateMachine:
         """Both feet in support; latched by default (operator must stand on a foot first)."""
         self._modes = [FootMode.SUPPORT, FootMode.SUPPORT]
         self._latched = [latched, latched]
+        self._zmp_trigger_s = [0.0, 0.0]
 
     def _lift_allowed(
         self,
@@ -244,17 +257,22 @@ class SwingFootStateMachine:
         regions: tuple[ConvexPolygon, ConvexPolygon],
         zmp_points: list[np.ndarray],
         extended_dcm_xy: np.ndarray | None,
+        dt_s: float = 0.0,
     ) -> bool:
-        """Forced-landing trigger for the airborne ``foot``."""
+        """Forced-landing trigger for the airborne ``foot`` (ZMPs after the persistence)."""
         if not self.config.enabled:
             return False
         other = 1 - foot
         support, swing = regions[other], regions[foot]
         c_support, c_swing = support.centroid, swing.centroid
         release = -(self.config.lock_margin_m - self.config.hysteresis_m)
-        for zmp in zmp_points:
-            if support.signed_distance(zmp) > release and _toward(zmp, c_support, c_swing):
-                return True
+        zmp_out = any(
+            support.signed_distance(zmp) > release and _toward(zmp, c_support, c_swing)
+            for zmp in zmp_points
+        )
+        self._zmp_trigger_s[foot] = self._zmp_trigger_s[foot] + dt_s if zmp_out else 0.0
+        if zmp_out and self._zmp_trigger_s[foot] >= self.config.zmp_persistence_s - 1e-12:
+            return True
         return (
             extended_dcm_xy is not None
             and support.signed_distance(extended_dcm_xy) > 0.0
@@ -271,6 +289,7 @@ class SwingFootStateMachine:
         extended_dcm_xy: ArrayLike | None,
         measured_contact: tuple[bool, bool] | None = None,
         land_all: bool = False,
+        dt_s: float = 0.0,
     ) -> tuple[FootMode, FootMode]:
         """Choose this cycle's modes.
 
@@ -284,6 +303,7 @@ class SwingFootStateMachine:
             measured_contact: force-sensor contact per foot, or None; a foot
                 lifts only if the other one is seen in contact.
             land_all: put every foot down and latch it (operator input lost).
+            dt_s: cycle length, for the persistence of the ZMP triggers.
 
         """
         zmp_points = [np.asarray(zmp_ref_xy, dtype=float)[:2]]
@@ -310,6 +330,7 @@ class SwingFootStateMachine:
             if mode == FootMode.LOCKED_FOR_LANDING and not on_floor[foot]:
                 continue  # forced landing in progress: all the way down, whatever the operator does
             if supporting[foot]:
+                self._zmp_trigger_s[foot] = 0.0
                 if not operator_lifted[foot] or land_all:
                     new[foot] = FootMode.SUPPORT
                     continue
@@ -327,7 +348,7 @@ class SwingFootStateMachine:
             must_land = (
                 land_all
                 or not supporting[other]  # never two feet in the air
-                or self._must_land(foot, regions, zmp_points, dcm_xy)
+                or self._must_land(foot, regions, zmp_points, dcm_xy, dt_s)
             )
             if must_land and operator_lifted[foot]:
                 if mode == FootMode.SWING:

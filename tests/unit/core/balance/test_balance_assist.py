@@ -252,9 +252,14 @@ def test_measured_zmp_forces_the_swing_foot_down():
     for k in range(100):
         _, state = assist.step(t + (k + 1) * DT, DT, lift, (0.0, 0.1), (0.0, 0.1))
     assert state.foot_modes[0] == FootMode.SWING and state.foot_height_m[0] > 0.02
-    # The measured ZMP swings toward the right foot: lower it now.
-    _, state = assist.step(t + 101 * DT, DT, lift, (0.0, 0.1), (0.0, 0.0))
-    _, state = assist.step(t + 102 * DT, DT, lift, (0.0, 0.1), (0.0, 0.0))
+    # The measured ZMP swings toward the right foot and stays there for the
+    # persistence time (0.04 s = 20 cycles): lower it then.
+    persistence = round(assist.config.forced_landing_zmp_persistence_s / DT)
+    modes = []
+    for k in range(persistence + 2):
+        _, state = assist.step(t + (101 + k) * DT, DT, lift, (0.0, 0.1), (0.0, 0.0))
+        modes.append(state.foot_modes[0])
+    assert modes[: persistence - 1] == [FootMode.SWING] * (persistence - 1)
     assert state.foot_modes[0] == FootMode.LOCKED_FOR_LANDING
     assert state.counters.forced_landings == 1
 
@@ -298,3 +303,40 @@ def test_reset_with_an_initial_pose():
     out, _ = assist.step(2.0, DT, start, None)
     assert out.com.position_m[0] >= 0.1 - 0.09 + 0.02 - 1e-12
     assert assist.counters.rejected_inputs == 0
+
+
+def test_terrain_parameters_are_settable_at_run_time():
+    assist = BalanceAssist()
+    assist.set_terrain_parameters(0.3, 0.8)
+    assert assist.config.max_landing_speed_mps == 0.3 and assist.config.com_cutoff_hz == 0.8
+    assert assist._com._lpf_xy.cutoff_hz == 0.8
+    assist.set_unknown_terrain_mode(True)
+    assert assist._com._lpf_xy.cutoff_hz == assist.config.unknown_terrain_com_cutoff_hz == 0.4
+    assist.set_terrain_parameters(0.3, 0.8, 0.05, 0.2)
+    assert assist._max_landing_speed_mps() == 0.05 and assist._com._lpf_xy.cutoff_hz == 0.2
+    with pytest.raises(ConfigError):
+        assist.set_terrain_parameters(0.0, 0.8)
+    assert assist.config.max_landing_speed_mps == 0.3
+
+
+@pytest.mark.parametrize("follow", [True, False])
+def test_hands_and_head_ride_on_the_assisted_torso(follow):
+    # Regression (Fig 3.11 sweep on Talos): hands carried by a square-wave operator torso
+    # jumped 0.17 m per edge while the COM was limited; the smoother then held every joint
+    # back to the arm's pace and the IK posture's COM caught up with 0.3-0.5 m ZMP spikes.
+    cfg = BalanceConfig(limbs_follow_com=follow)
+    assist = BalanceAssist(cfg)
+    feet = ((0.0, -0.1, 0.0), (0.0, 0.1, 0.0))
+    standing(assist, 200, targets=make_targets((0.0, 0.0, 0.9), *feet))
+    jumped = make_targets((0.0, 0.1, 0.9), *feet)  # the operator torso jumps 0.1 m sideways
+    offsets = []
+    for k in range(50):
+        out, state = assist.step((201 + k) * DT, DT, jumped, None)
+        offsets.append(out.right_hand.position_m - out.com.position_m)
+    offsets = np.array(offsets)
+    assert state.com_m[1] < 0.05  # the COM is still on its way
+    if follow:  # hand - COM offset as the operator holds it: (0.3, -0.3, 0.1)
+        assert np.allclose(offsets[:, :2], [0.3, -0.3], atol=1e-9)
+        assert np.allclose(out.head.position_m[:2], out.com.position_m[:2], atol=1e-9)
+    else:  # the hand is already where the operator's torso went
+        assert out.right_hand.position_m[1] == pytest.approx(0.1 - 0.3)

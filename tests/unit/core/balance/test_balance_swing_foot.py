@@ -138,6 +138,39 @@ def test_zmp_hysteresis_band_does_not_chatter():
     assert m.decide((True, False), air, REGIONS, shallow, None, OVER_LEFT) == (L, S)
 
 
+def test_zmp_landing_trigger_must_persist_but_the_dcm_trigger_acts_at_once():
+    # Regression (high kick on Talos): a 20-40 ms swing of the smoothed-command ZMP
+    # toward the swing foot as the leg starts to move forced every kick down at once.
+    m = SwingFootStateMachine(ForcedLandingConfig(0.02, 0.01, True, zmp_persistence_s=0.04))
+    m.reset(latched=False)
+    assert m.decide((True, False), BOTH_DOWN, REGIONS, OVER_LEFT, None, OVER_LEFT, dt_s=0.002) == (
+        W,
+        S,
+    )
+    air = (False, True)
+    shallow = (0.0, 0.065)  # would force the landing at once without the persistence
+    for _ in range(15):  # 30 ms
+        assert m.decide((True, False), air, REGIONS, shallow, None, OVER_LEFT, dt_s=0.002) == (W, S)
+    # Back inside: the timer restarts; a new 30 ms transient still does not force it.
+    assert m.decide((True, False), air, REGIONS, OVER_LEFT, None, OVER_LEFT, dt_s=0.002) == (W, S)
+    for _ in range(15):
+        assert m.decide((True, False), air, REGIONS, shallow, None, OVER_LEFT, dt_s=0.002) == (W, S)
+    # Held for 40 ms in total: forced down and latched.
+    modes = [
+        m.decide((True, False), air, REGIONS, shallow, None, OVER_LEFT, dt_s=0.002)
+        for _ in range(6)
+    ]
+    assert modes[-1] == (L, S) and m.forced_landings == 1
+    # The extended-DCM trigger does not wait.
+    m = SwingFootStateMachine(ForcedLandingConfig(0.02, 0.01, True, zmp_persistence_s=0.04))
+    m.reset(latched=False)
+    m.decide((True, False), BOTH_DOWN, REGIONS, OVER_LEFT, None, OVER_LEFT, dt_s=0.002)
+    assert m.decide((True, False), air, REGIONS, OVER_LEFT, None, (0.0, 0.03), dt_s=0.002) == (
+        L,
+        S,
+    )
+
+
 def test_operator_landing_and_relift_in_the_air():
     m = lifted_right()
     air = (False, True)
