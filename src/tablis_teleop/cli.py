@@ -2,7 +2,7 @@
 
     teleop run --graph NAME [--link PROFILE] [--duration S] [--record BAG]
                [--set NODE.KEY=VALUE ...] [--robot R] [--scenario S] [--dry-run]
-    teleop demo [--link PROFILE ...] [--duration S]
+    teleop demo [--graph G] [--link PROFILE ...] [--scenario S] [--duration S]
     teleop analyze BAG [--out DIR]       # metrics.json + figures + report.html
     teleop bench NAME [ARGS...]          # tablis_teleop.benchmarks.NAME
     teleop graphs                        # list the graphs in config/graphs
@@ -84,10 +84,11 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
-    """``teleop demo``: the largest graph that exists, with its results table."""
+    """``teleop demo``: the bilateral system (default) run, recorded and analysed."""
     from tablis_teleop.demo import run_demo
 
-    return run_demo(links=args.link or None, duration_s=args.duration_s, graph=args.graph)
+    return run_demo(links=args.link or None, duration_s=args.duration_s, graph=args.graph,
+                    scenario=args.scenario, out_dir=args.out)  # fmt: skip
 
 
 def cmd_analyze(args: argparse.Namespace) -> int:
@@ -143,10 +144,20 @@ def build_parser() -> argparse.ArgumentParser:
     run = sub.add_parser("run", help="run a graph")
     _add_run_args(run)
     run.set_defaults(func=cmd_run)
-    demo = sub.add_parser("demo", help="the main job: run the largest graph and print its results")
-    demo.add_argument("--link", action="append", help="link profile(s) (default: all three)")
-    demo.add_argument("--duration", type=float, default=None, dest="duration_s")
-    demo.add_argument("--graph", default=None, help="graph to run (default: the largest)")
+    demo = sub.add_parser("demo", help="the main job: run the bilateral system, record, analyse")
+    demo.add_argument("--link", action="append",
+                      help="link profile (bilateral: the first, default nominal; "
+                           "delay_probe: each, default all three)")  # fmt: skip
+    demo.add_argument("--duration", type=float, default=None, dest="duration_s",
+                      help="sim s (lockstep graphs); wall s for delay_probe")  # fmt: skip
+    demo.add_argument(
+        "--graph",
+        default=None,
+        help="bilateral_two_host (default), bilateral_local, unilateral, delay_probe",
+    )
+    demo.add_argument("--scenario", default=None, help="operator scenario (config/scenarios)")
+    demo.add_argument("--out", type=Path, default=None, help="output directory "
+                      "(default: runs/demo-<time>)")  # fmt: skip
     demo.set_defaults(func=cmd_demo)
     analyze = sub.add_parser("analyze", help="metrics, figures and an HTML report of a bag")
     analyze.add_argument("bag", type=Path, help="recording (teleop run --record BAG)")

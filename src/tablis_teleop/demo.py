@@ -1,16 +1,23 @@
-"""``teleop demo``: the main job — the largest graphs that exist, with their results.
+"""``teleop demo``: the main job — run the bilateral system, record it, analyse it.
 
-1. ``config/graphs/delay_probe.yaml`` on two emulated hosts, once per link
-   profile (nominal, loaded, interference by default): the measured delay
-   table next to the thesis' values and a delay-over-time figure like thesis
-   Fig 5.4-5.6.
-2. ``config/graphs/unilateral.yaml`` (operator tracker -> balance assist ->
-   IK/smoother -> stabilizer -> humanoid sim, lockstep) on the
-   ``walk_forward`` scenario (thesis Fig 3.17): fall, tracking lags against
-   the thesis' 0.6 s COM lag, per-hop latency.
+Default (``--graph bilateral_two_host``): the whole system of the thesis on
+two emulated hosts joined by the ``nominal`` link (``--link`` picks another
+profile): TABLIS with its virtual operator walking forward drives the
+humanoid; recorded under ``runs/demo-<time>/``, then ``teleop analyze``
+writes ``metrics.json``, the figures and ``report.html`` beside the bag and
+the report's path is printed. Exit 1 if the robot fell.
 
-Every run is recorded under ``runs/demo-<time>/``. ``--graph`` runs only one
-of the two. When the bilateral system lands, it becomes the demo (README).
+Other graphs (``--graph``):
+
+* ``delay_probe``: the delay-prober graph once per link profile (nominal,
+  loaded, interference by default): the delay table next to the thesis'
+  values and a delay-over-time figure like thesis Fig 5.4-5.6;
+* ``unilateral``: operator tracker -> balance assist -> IK/smoother ->
+  stabilizer -> humanoid sim on an operator scenario (``--scenario``,
+  default ``walk_forward``, thesis Fig 3.17), with the lag table and report.
+
+``--scenario`` on a bilateral graph drives the virtual operator on TABLIS
+with that operator scenario (tablis_sim ``intent: scenario``).
 """
 
 from __future__ import annotations
@@ -25,8 +32,11 @@ from tablis_teleop.orchestrator.graph import CONFIG_DIR, REPO_ROOT
 from tablis_teleop.orchestrator.run import RunOptions, execute, make_plan
 
 DEFAULT_LINKS = ("nominal", "loaded", "interference")
-DEFAULT_GRAPH = "delay_probe"
+DEFAULT_GRAPH = "bilateral_two_host"
+DELAY_GRAPH = "delay_probe"
 UNILATERAL_SCENARIO = "walk_forward"
+BILATERAL_GRAPHS = ("bilateral_two_host", "bilateral_local")
+BILATERAL_DURATION_S = 20.0  # sim s: countdown + blend, then ~3 steps of the walking operator
 
 
 def seed_with_stall(profile_name: str, begin_s: float, end_s: float, min_ms: float = 100.0) -> int:
@@ -53,30 +63,79 @@ def scheduled_stalls(profile_name: str, seed: int, end_s: float) -> list[tuple[f
 
 
 def run_demo(links: list[str] | None = None, duration_s: float | None = None,
-             graph: str | None = None) -> int:  # fmt: skip
+             graph: str | None = None, scenario: str | None = None,
+             out_dir: Path | None = None) -> int:  # fmt: skip
     """Run the demo (see module docstring); returns the exit code."""
-    if os.geteuid() != 0:
-        print("teleop demo: the two emulated hosts are network namespaces, which need root "
-              "(CAP_NET_ADMIN). Run as root, or try the one-host graph: "
-              "./bringup_scripts/teleop run --graph delay_probe_local --duration 10")  # fmt: skip
+    graph = graph
+    if graph not in (*BILATERAL_GRAPHS, DELAY_GRAPH, "unilateral"):
+        print(f"teleop demo: no demo for graph {graph!r} "
+              f"(choose {', '.join((*BILATERAL_GRAPHS, DELAY_GRAPH, 'unilateral'))})")  # fmt: skip
         return 2
-    out_dir = REPO_ROOT / "runs" / f"demo-{time.strftime('%Y%m%d-%H%M%S')}"
-    code = 0
-    if graph in (None, DEFAULT_GRAPH):
+    if graph in ("bilateral_two_host", DELAY_GRAPH) and os.geteuid() != 0:
+        print("teleop demo: the two emulated hosts are network namespaces, which need root "
+              "(CAP_NET_ADMIN). Run as root, or the one-host version: "
+              "./bringup_scripts/teleop demo --graph bilateral_local")  # fmt: skip
+        return 2
+    out_dir = out_dir or REPO_ROOT / "runs" / f"demo-{time.strftime('%Y%m%d-%H%M%S')}"
+    if graph == DELAY_GRAPH:
         code = _delay_part(links, 15.0 if duration_s is None else duration_s, out_dir)
-    if code == 0 and graph in (None, "unilateral"):
-        code = _unilateral_part(out_dir, duration_s)
+    elif graph == "unilateral":
+        code = _unilateral_part(out_dir, duration_s, scenario or UNILATERAL_SCENARIO)
+    else:
+        link = (links or ["nominal"])[0]
+        code = _bilateral_part(graph, link, duration_s or BILATERAL_DURATION_S, scenario, out_dir)
     print(f"\nbags and logs: {out_dir}")
     return code
 
 
-def _unilateral_part(out_dir: Path, duration_s: float | None) -> int:
+def _bilateral_part(graph: str, link: str, duration_s: float, scenario: str | None,
+                    out_dir: Path) -> int:  # fmt: skip
+    """The bilateral graph: run, record, analyse, print the report's path."""
+    sets: tuple[str, ...] = ()
+    if scenario:
+        sets = ("tablis_sim.intent=scenario", f"tablis_sim.scenario={scenario}")
+    where = f"link {link!r}" if graph == "bilateral_two_host" else "one host"
+    print(f"\n=== {graph}, {where}, operator {scenario or 'walk_forward'}, "
+          f"{duration_s:g} s of sim time (lockstep per host) ===")  # fmt: skip
+    bag = out_dir / f"bag-{graph}"
+    seed = seed_with_stall(link, 10.0, 10.0 + duration_s) if graph == "bilateral_two_host" else 0
+    options = RunOptions(graph=graph, link=link if graph == "bilateral_two_host" else None,
+                         duration_s=duration_s, record=bag, sets=sets,
+                         run_dir=out_dir / f"run-{graph}", seed=seed,
+                         readiness_timeout_s=180.0)  # fmt: skip
+    code = execute(make_plan(options))
+    if code != 0:
+        print(f"teleop demo: the {graph} run failed (exit {code}); logs in {out_dir}")
+        return code
+    return _analyse(bag)
+
+
+def _analyse(bag: Path) -> int:
+    """``teleop analyze`` of ``bag``: print the headline numbers and the report path."""
+    import json
+
+    from tablis_teleop.analysis.report import analyze
+
+    result = analyze(bag)
+    metrics = json.loads(result.metrics.read_text())
+    for warning in result.warnings:
+        print(f"teleop demo: warning: {warning}")
+    skipped = [f"{f.spec.name} ({f.skipped})" for f in result.figures if f.skipped]
+    if skipped:
+        print("figures skipped: " + "; ".join(skipped))
+    fallen = bool(metrics.get("falls", {}).get("fallen"))
+    print(f"fall: {'YES' if fallen else 'no'}")
+    print(f"metrics: {result.metrics}")
+    print(f"report: {result.report}")
+    return 1 if fallen else 0
+
+
+def _unilateral_part(out_dir: Path, duration_s: float | None, scenario: str) -> int:
     from tablis_teleop.analysis.unilateral import unilateral_metrics
     from tablis_teleop.benchmarks.unilateral import format_table
     from tablis_teleop.core.kinematics.robot_model import load_robot
     from tablis_teleop.orchestrator.graph import load_yaml
 
-    scenario = UNILATERAL_SCENARIO
     if duration_s is None:
         duration_s = float(load_yaml(CONFIG_DIR / "scenarios" / f"{scenario}.yaml")["duration_s"])
     print(
@@ -92,18 +151,16 @@ def _unilateral_part(out_dir: Path, duration_s: float | None) -> int:
         return code
     metrics = unilateral_metrics(bag, load_robot("talos"))
     print(format_table({scenario: metrics}))
-    return 1 if metrics.get("fall", {}).get("fallen") else 0
+    return max(_analyse(bag), 1 if metrics.get("fall", {}).get("fallen") else 0)
 
 
 def _delay_part(links: list[str] | None, duration_s: float, out_dir: Path) -> int:
     """The delay-prober graph under each link profile, with its table and figure."""
     links = list(links or DEFAULT_LINKS)
-    graph = DEFAULT_GRAPH
+    graph = DELAY_GRAPH
     results = {}
     for link in links:
-        print(
-            f"\n=== {graph or DEFAULT_GRAPH} under link profile {link!r} for {duration_s:g} s ==="
-        )
+        print(f"\n=== {graph} under link profile {link!r} for {duration_s:g} s ===")
         bag = out_dir / f"bag-{link}"
         # Hosts are ready ~4-8 s after the emulator starts: put a stall in the run.
         seed = seed_with_stall(link, 10.0, 6.0 + duration_s)
@@ -111,7 +168,7 @@ def _delay_part(links: list[str] | None, duration_s: float, out_dir: Path) -> in
         if stalls:
             print(f"link seed {seed}: the emulator injects stalls at "
                   + ", ".join(f"{t:.1f} s ({ms:.0f} ms)" for t, ms in stalls))  # fmt: skip
-        options = RunOptions(graph=graph or DEFAULT_GRAPH, link=link, duration_s=duration_s,
+        options = RunOptions(graph=graph, link=link, duration_s=duration_s,
                              record=bag, run_dir=out_dir / f"run-{link}", seed=seed)  # fmt: skip
         plan = make_plan(options)
         code = execute(plan)

@@ -1,7 +1,8 @@
-"""The bilateral graph on two emulated hosts: TABLIS walks, the humanoid follows (thesis 6.2).
+"""The main job: ``teleop demo`` — TABLIS walks, the humanoid follows (thesis 6.2).
 
-``bilateral_two_host`` under the ``nominal`` link, recorded on both hosts,
-then read back with the analysis: no fall, the slave's feet walk forward
+The default demo runs ``bilateral_two_host`` under the ``nominal`` link,
+records both hosts and analyses the bag: exit 0, report and metrics written,
+``metrics.json`` says no fall. The same bag is then read back here: no fall, the slave's feet walk forward
 after the master's odometry, the delay probers measured both segments, the
 master received the slave's wrenches, and the tracker used master samples
 of a bounded sim-time age. ``-s`` prints the lags (thesis: foot height
@@ -9,6 +10,8 @@ of a bounded sim-time age. ``-s`` prints the lags (thesis: foot height
 """
 
 from __future__ import annotations
+
+import json
 
 import numpy as np
 import pytest
@@ -22,12 +25,9 @@ from tablis_teleop.core.kinematics.robot_model import load_robot
 
 pytestmark = [pytest.mark.slow, pytest.mark.netns, requires_root]
 
-# Sim time: the slave starts first (~2-4 s before the master's first state), a 1.5 s
-# countdown and 1 s blend, the master stands until 4 s of its own time, its walk
-# starts 1 s later: ~9 s of walking (0.1 m per 1.6 s step) in 16 s.
-SIM_S = "16"
-SETS = ("--set", "operator_tracker.tracker.countdown_s=1.5",
-        "--set", "tablis_sim.intent_start_s=4.0")  # fmt: skip
+# Sim time: the tracker's 5 s countdown and 1 s blend, the virtual operator
+# stands until 9 s, then walks (0.1 m per 1.6 s step): ~9 s of walking in 18 s.
+SIM_S = "18"
 
 
 def _status_values(bag, key: str) -> np.ndarray:
@@ -49,14 +49,17 @@ def _lag(rec, master_col: str, slave_effector: str, axis: slice) -> float | None
 
 
 @pytest.mark.timeout(1800)  # ~4 min on an idle 2-core machine; lockstep stretches under load
-def test_bilateral_walk_across_the_nominal_link(tmp_path):
-    bag = tmp_path / "bilateral"
-    result = run_teleop("run", "--graph", "bilateral_two_host", "--link", "nominal",
-                        "--duration", SIM_S, *SETS, "--record", str(bag),
-                        "--readiness-timeout", "300",
-                        timeout_s=1700)  # fmt: skip
+def test_demo_bilateral_walk_across_the_nominal_link(tmp_path):
+    out = tmp_path / "demo"
+    result = run_teleop("demo", "--duration", SIM_S, "--out", str(out), timeout_s=1700)
     assert result.returncode == 0, result.stdout[-5000:] + result.stderr
     assert "s of sim time reached" in result.stdout
+    bag = out / "bag-bilateral_two_host"
+    report = bag / "analysis" / "report.html"
+    assert f"report: {report}" in result.stdout, result.stdout[-3000:]
+    assert report.stat().st_size > 10_000
+    metrics = json.loads((bag / "analysis" / "metrics.json").read_text())
+    assert metrics["falls"]["available"] and metrics["falls"]["fallen"] is False
     assert (bag / "master" / "metadata.yaml").is_file()
     assert (bag / "slave" / "metadata.yaml").is_file()
 
