@@ -103,3 +103,142 @@ def test_bad_robot_yaml_is_a_config_error(ros, tmp_path):
     with pytest.raises(ConfigError) as err:
         ros.add(IkSmootherNode, parameter_overrides=[Parameter("robot", value=str(bad))])
     assert "bad_robot.yaml" in str(err.value) and "left_sole_lnk" in str(err.value)
+
+
+def _hand_pair_of_command(cmd: ct.WholeBodyCommand) -> tuple[np.ndarray, np.ndarray]:
+    """World poses (4x4) of the commanded hands, by forward kinematics of the command."""
+    import pinocchio as pin
+
+    from tablis_teleop.core.kinematics.dual_arm import transform
+
+    q = np.concatenate([cmd.base_pose.position_m, cmd.base_pose.quaternion_xyzw, cmd.positions_rad])
+    data = ROBOT.model.createData()
+    pin.framesForwardKinematics(ROBOT.model, data, q)
+    poses = []
+    for key in ("left_hand", "right_hand"):
+        placement = data.oMf[ROBOT.frame_ids[key]]
+        poses.append(transform(placement.translation, placement.rotation))
+    return poses[0], poses[1]
+
+
+def _relative_pose_change(cmd, frozen) -> tuple[float, float]:
+    import pinocchio as pin
+
+    from tablis_teleop.core.kinematics.dual_arm import inverse, relative_pose
+
+    error = inverse(frozen) @ relative_pose(*_hand_pair_of_command(cmd))
+    return float(np.linalg.norm(error[:3, 3])), float(np.linalg.norm(pin.log3(error[:3, :3])))
+
+
+def _independent_hand_motion(i: int) -> ct.WholeBodyTargets:
+    """The operator's hands move apart and back independently (4 cm, different directions)."""
+    data = _initial_targets(10**9 + i * 2_000_000, i)
+    s = 0.04 * np.sin(np.pi * i / 200.0)
+    left = ct.Pose.of(
+        data.left_hand.position_m + np.array([0.5 * s, s, 0.0]), data.left_hand.quaternion_xyzw
+    )
+    right = ct.Pose.of(data.right_hand.position_m + np.array([-s, 0.0, 0.5 * s]),
+                       data.right_hand.quaternion_xyzw)  # fmt: skip
+    return ct.WholeBodyTargets(**{**data.__dict__, "left_hand": left, "right_hand": right})
+
+
+def _largest_relative_change(ros, pub, commands) -> tuple[float, float]:
+    frozen = None
+    worst_m = worst_rad = 0.0
+    for i in range(200):
+        cmd = _send(ros, pub, commands, _independent_hand_motion(i), len(commands))
+        if frozen is None:
+            from tablis_teleop.core.kinematics.dual_arm import relative_pose
+
+            frozen = relative_pose(*_hand_pair_of_command(cmd))
+        change_m, change_rad = _relative_pose_change(cmd, frozen)
+        worst_m, worst_rad = max(worst_m, change_m), max(worst_rad, change_rad)
+    return worst_m, worst_rad
+
+
+def _mode(dual_arm: bool) -> ct.TeleopMode:
+    return ct.TeleopMode(stamp_ns=10**9, state=ct.TeleopState.SYNC, dual_arm=dual_arm,
+                         unknown_terrain=False)  # fmt: skip
+
+
+def test_dual_arm_mode_keeps_the_commanded_hands_rigid(ros, chain):
+    from tablis_interfaces.msg import TeleopMode
+
+    from tablis_teleop.nodes.teleop_mode import MODE_QOS, MODE_TOPIC
+
+    node, pub, commands, _states = chain
+    mode_pub = ros.publisher(TeleopMode, MODE_TOPIC, MODE_QOS)
+    mode_pub.publish(to_msg(_mode(True)))
+    assert ros.spin_until(lambda: node.dual_arm_on, timeout_s=5.0)
+    coupled_m, coupled_rad = _largest_relative_change(ros, pub, commands)
+    assert coupled_m < 3e-3 and coupled_rad < np.radians(1.0)
+    print(f"dual-arm on: relative pose change {1e3 * coupled_m:.2f} mm, "
+          f"{np.degrees(coupled_rad):.2f} deg")  # fmt: skip
+
+
+def test_without_dual_arm_mode_the_hands_follow_independently(ros, chain):
+    from tablis_interfaces.msg import TeleopMode
+
+    from tablis_teleop.nodes.teleop_mode import MODE_QOS, MODE_TOPIC
+
+    node, pub, commands, _states = chain
+    mode_pub = ros.publisher(TeleopMode, MODE_TOPIC, MODE_QOS)
+    mode_pub.publish(to_msg(_mode(True)))
+    assert ros.spin_until(lambda: node.dual_arm_on, timeout_s=5.0)
+    mode_pub.publish(to_msg(_mode(False)))  # off again before any motion: independent
+    assert ros.spin_until(lambda: not node.dual_arm_on, timeout_s=5.0)
+    free_m, _ = _largest_relative_change(ros, pub, commands)
+    print(f"dual-arm off: relative pose change {1e3 * free_m:.2f} mm")
+    assert free_m > 0.03  # the 4 cm apart-and-back motion reaches the command
+
+
+def test_release_returns_smoothly_to_independent_hands(ros):
+    from rclpy.parameter import Parameter
+    from tablis_interfaces.msg import TeleopMode
+
+    from tablis_teleop.core.kinematics.dual_arm import inverse, relative_pose, transform
+    from tablis_teleop.nodes.teleop_mode import MODE_QOS, MODE_TOPIC
+
+    node = ros.add(IkSmootherNode,
+                   parameter_overrides=[Parameter("dual_arm_release_blend_s", value=0.1)])  # fmt: skip
+    pub = ros.publisher(WholeBodyTargets, TARGETS_TOPIC, STREAM_QOS)
+    commands = ros.collect(WholeBodyCommand, COMMAND_TOPIC, STREAM_QOS)
+    mode_pub = ros.publisher(TeleopMode, MODE_TOPIC, MODE_QOS)
+    ros.spin_for(0.3)
+    mode_pub.publish(to_msg(_mode(True)))
+    assert ros.spin_until(lambda: node.dual_arm_on, timeout_s=5.0)
+    frozen = np.eye(4)
+    for i in range(100):  # coupled while the operator's hands drift apart
+        cmd = _send(ros, pub, commands, _independent_hand_motion(i), len(commands))
+        if i == 0:
+            frozen = relative_pose(*_hand_pair_of_command(cmd))
+    mode_pub.publish(to_msg(_mode(False)))
+    assert ros.spin_until(lambda: not node.dual_arm_on, timeout_s=5.0)
+    previous = relative_pose(*_hand_pair_of_command(cmd))
+    largest_step_m = 0.0
+    for i in range(100, 300):
+        data = _independent_hand_motion(i)
+        cmd = _send(ros, pub, commands, data, len(commands))
+        current = relative_pose(*_hand_pair_of_command(cmd))
+        largest_step_m = max(
+            largest_step_m, float(np.linalg.norm((inverse(previous) @ current)[:3, 3]))
+        )
+        previous = current
+    operator = relative_pose(
+        *(
+            transform(p.position_m, _rotation(p.quaternion_xyzw))
+            for p in (data.left_hand, data.right_hand)
+        )
+    )
+    to_operator_m = float(np.linalg.norm((inverse(operator) @ current)[:3, 3]))
+    to_frozen_m = float(np.linalg.norm((inverse(frozen) @ current)[:3, 3]))
+    print(f"after release: {1e3 * to_operator_m:.1f} mm from the operator's pair, "
+          f"{1e3 * to_frozen_m:.1f} mm from the frozen one; largest step {1e3 * largest_step_m:.2f} mm")  # fmt: skip
+    assert to_operator_m < 5e-3 and to_frozen_m > 0.05
+    assert largest_step_m < 3e-3  # blended: no jump at the release
+
+
+def _rotation(quaternion_xyzw) -> np.ndarray:
+    from tablis_teleop.core.kinematics.whole_body_ik import rotation_from_quaternion_xyzw
+
+    return rotation_from_quaternion_xyzw(np.asarray(quaternion_xyzw))

@@ -2,6 +2,9 @@
 
 Topics:
     in   /slave/assisted_targets      WholeBodyTargets (best effort), from balance_assist
+    in   /teleop/mode                 TeleopMode (reliable, transient local), from teleop_mode:
+                                      while ``dual_arm`` is on, the hand targets are made
+                                      a rigid pair (core/kinematics/dual_arm.py, thesis 6.4)
     out  /slave/whole_body_command    WholeBodyCommand: smoothed joints and velocities,
                                       base pose, COM ref and ZMP ref (flow steps 5-8)
     out  /slave/ik_state              IkState: residual per constraint, iterations,
@@ -14,7 +17,13 @@ Rate: one cycle per received targets sample (the tracker runs at 500 Hz);
 
 Parameters: robot (config/robots/<robot>.yaml or a path), rate_hz,
 iterations_per_cycle, smoother_rule (thesis | peak_limited), max_dt_periods,
-floor_height_m.
+floor_height_m, dual_arm_release_blend_s.
+
+Dual-arm mode: on the first cycle with ``dual_arm`` on, the relative pose of
+the two hand targets is frozen; from then on the object (midpoint) frame
+follows the operator's mean hand motion and the hands keep that pose; when
+it goes off the targets blend back to the operator's over
+``dual_arm_release_blend_s``. No mode message yet means off.
 
 Bad input: non-finite values, non-unit quaternions or a stamp not newer than
 the previous one are rejected (counted in IkState.rejected_inputs, throttled
@@ -31,7 +40,7 @@ import time
 from dataclasses import dataclass, replace
 
 from rclpy.node import Node
-from tablis_interfaces.msg import IkState, WholeBodyCommand, WholeBodyTargets
+from tablis_interfaces.msg import IkState, TeleopMode, WholeBodyCommand, WholeBodyTargets
 
 from tablis_teleop.conversions import (
     append_stage,
@@ -43,6 +52,7 @@ from tablis_teleop.conversions import (
 from tablis_teleop.core import types as ct
 from tablis_teleop.core.config import param
 from tablis_teleop.core.errors import InputRejected
+from tablis_teleop.core.kinematics.dual_arm import DualArmConfig, DualArmCoupler
 from tablis_teleop.core.kinematics.pipeline import IkSmootherPipeline, PipelineConfig
 from tablis_teleop.core.kinematics.robot_model import load_robot
 from tablis_teleop.core.kinematics.smoother import SmootherConfig
@@ -55,6 +65,7 @@ from tablis_teleop.nodes.base import (
     wall_ns,
 )
 from tablis_teleop.nodes.params import declare_params
+from tablis_teleop.nodes.teleop_mode import MODE_QOS, MODE_TOPIC
 
 TARGETS_TOPIC = "/slave/assisted_targets"
 COMMAND_TOPIC = "/slave/whole_body_command"
@@ -71,6 +82,7 @@ class IkSmootherNodeConfig:
     smoother_rule: str = param("thesis", "spline duration rule", choices=("thesis", "peak_limited"))
     max_dt_periods: float = param(5.0, "largest dt used, in nominal periods", lo=1.0, hi=100.0)
     floor_height_m: float = param(0.0, "floor height for the ZMP reference (m)", lo=-1.0, hi=1.0)
+    dual_arm_release_blend_s: float = param(0.5, "dual-arm release blend time (s)", lo=0.0, hi=10.0)
 
 
 CONFIG = IkSmootherNodeConfig
@@ -90,6 +102,8 @@ class IkSmootherNode(Node):
         )
         self.pipeline = IkSmootherPipeline(self.robot, pipeline_config)
         self.rejections = RejectionCounter(self, "assisted targets")
+        self.dual_arm = DualArmCoupler(DualArmConfig(release_blend_s=c.dual_arm_release_blend_s))
+        self.dual_arm_on = False
         self._last_stamp_ns: int | None = None
         self._last_command: ct.WholeBodyCommand | None = None
         self._seq = 0
@@ -98,6 +112,7 @@ class IkSmootherNode(Node):
         self._sub = self.create_subscription(
             WholeBodyTargets, TARGETS_TOPIC, self._on_targets, STREAM_QOS
         )
+        self._mode_sub = self.create_subscription(TeleopMode, MODE_TOPIC, self._on_mode, MODE_QOS)
         self.get_logger().info(
             f"robot {self.robot.config.name}: {self.robot.n_joints} joints, "
             f"{c.iterations_per_cycle} LM iteration(s) per cycle"
@@ -112,16 +127,12 @@ class IkSmootherNode(Node):
             if self._last_stamp_ns is not None and stamp_ns <= self._last_stamp_ns:
                 raise InputRejected("header.stamp", stamp_ns, "not newer than the previous sample")
             targets = ik_targets_from_whole_body_targets(data.validated())
-            out = self.pipeline.step(
-                targets,
-                clamped_dt_s(
-                    stamp_ns,
-                    self._last_stamp_ns,
-                    1.0 / self.config.rate_hz,
-                    self.config.max_dt_periods,
-                ),
-                self.config.floor_height_m,
-            )
+            dt = clamped_dt_s(
+                stamp_ns, self._last_stamp_ns, 1.0 / self.config.rate_hz,
+                self.config.max_dt_periods,
+            )  # fmt: skip
+            targets = self.dual_arm.apply(targets, self.dual_arm_on, dt)
+            out = self.pipeline.step(targets, dt, self.config.floor_height_m)
         except InputRejected as exc:
             self.rejections.reject(exc)
             if self._last_command is not None and stamp_ns > (self._last_stamp_ns or 0):
@@ -133,6 +144,12 @@ class IkSmootherNode(Node):
         self._last_command = command
         self._publish(command, received_ns)
         self._publish_state(stamp_ns, out, compute_s, received_ns, trace)
+
+    def _on_mode(self, msg: TeleopMode) -> None:
+        mode = from_msg(msg)
+        if mode.dual_arm != self.dual_arm_on:
+            self.get_logger().info(f"dual-arm mode {'on' if mode.dual_arm else 'off'}")
+        self.dual_arm_on = bool(mode.dual_arm)
 
     def _publish(self, command: ct.WholeBodyCommand, received_ns: int) -> None:
         self._seq += 1
