@@ -7,6 +7,9 @@ import pytest
 
 from sim.carry import CarryConfig, run_carry
 
+# Two 5 s lockstep carries (~30 s wall each when idle); CI under load stretches them.
+pytestmark = pytest.mark.timeout(900)
+
 
 @pytest.fixture(scope="module")
 def runs():
