@@ -66,7 +66,7 @@ def run_demo(links: list[str] | None = None, duration_s: float | None = None,
              graph: str | None = None, scenario: str | None = None,
              out_dir: Path | None = None) -> int:  # fmt: skip
     """Run the demo (see module docstring); returns the exit code."""
-    graph = graph
+    graph = graph or DEFAULT_GRAPH
     if graph not in (*BILATERAL_GRAPHS, DELAY_GRAPH, "unilateral"):
         print(f"teleop demo: no demo for graph {graph!r} "
               f"(choose {', '.join((*BILATERAL_GRAPHS, DELAY_GRAPH, 'unilateral'))})")  # fmt: skip
