@@ -3,7 +3,8 @@
 Run as ``python -m tablis_teleop.orchestrator.link_emulator`` (as root, in the
 root namespace) by :class:`tablis_teleop.orchestrator.netns.EmulatedHosts`;
 it exists because this build machine's kernel has no ``netem`` and because
-netem cannot express the profile's stalls, load periods or FIFO order.
+netem cannot express the profile's stalls, load periods, outages or FIFO
+order.
 
 What it does:
   1. opens two TAP devices (``/dev/net/tun``, ``IFF_TAP | IFF_NO_PI``, names
@@ -24,17 +25,28 @@ Control interface (lines on stdin/stdout; stderr carries diagnostics only):
     are up, or exits with status 2 and the reason on stderr;
   * stdin commands, each answered on stdout:
     ``cut`` -> ``OK cut`` (drops every frame, in flight or new, until restored),
-    ``restore`` -> ``OK restore``, ``stats`` -> ``STATS {json}``,
+    ``restore`` -> ``OK restore``, ``arm`` -> ``OK arm {json}`` (the
+    profile's scheduled outages are counted from now on; the reply gives
+    their windows in emulator time), ``stats`` -> ``STATS {json}``,
     ``quit`` -> ``STATS {json}`` then ``BYE`` and exit 0;
     an unknown command -> ``ERR <text>``;
   * end of stdin (the parent died) -> same as ``quit``; ``--no-control``
     ignores stdin (for manual runs);
   * signals: SIGTERM/SIGINT -> exit like ``quit``; SIGUSR1 -> cut;
-    SIGUSR2 -> restore;
+    SIGUSR2 -> restore; SIGHUP -> arm;
   * ``--stats-file PATH`` -> the final counters are also written there as JSON.
 
+Scheduled outages (profile ``outages``, see
+:class:`~tablis_teleop.core.network.profiles.Outage`): their ``start_s`` is
+counted from the emulator start (like stalls and load), or from the last
+``arm`` when the caller arms the schedule once its nodes are ready. Each
+outage beginning and ending is logged on stderr with its emulator time, and
+``stats`` lists the windows (``outages``: start/end in emulator seconds,
+``arms``: how often the schedule was re-armed). Frames dropped by an outage
+count as ``dropped_outage``.
+
 Counters per direction: frames and bytes in, forwarded, dropped by loss,
-queue, cut, write errors, frames in flight; plus the release lateness (time
+queue, outage, cut, write errors, frames in flight; plus the release lateness (time
 between a frame's due time and its write, the emulator's own added delay on
 top of the model; a ring of the last 4096 frames).
 """
@@ -127,6 +139,7 @@ class DirectionCounters:
     bytes_forwarded: int = 0
     dropped_loss: int = 0
     dropped_queue: int = 0
+    dropped_outage: int = 0
     dropped_cut: int = 0
     write_errors: int = 0
     queue: collections.deque[tuple[float, bytes]] = field(default_factory=collections.deque)
@@ -140,8 +153,12 @@ class DirectionCounters:
             "bytes_forwarded": self.bytes_forwarded,
             "dropped_loss": self.dropped_loss,
             "dropped_queue": self.dropped_queue,
+            "dropped_outage": self.dropped_outage,
             "dropped_cut": self.dropped_cut,
-            "dropped": self.dropped_loss + self.dropped_queue + self.dropped_cut,
+            "dropped": self.dropped_loss
+            + self.dropped_queue
+            + self.dropped_outage
+            + self.dropped_cut,
             "write_errors": self.write_errors,
             "in_flight": len(self.queue),
         }
@@ -225,6 +242,9 @@ class LinkEmulator:
         self._wake_r, self._wake_w = os.pipe2(os.O_NONBLOCK | os.O_CLOEXEC)
         self._pending_signals: list[int] = []
         self._wake_margin_s = INITIAL_WAKE_MARGIN_S
+        self.arms = 0
+        self._outage_logged: tuple[float, float] | None = None  # window being reported
+        self.err = sys.stderr
 
     # -- time -----------------------------------------------------------------
 
@@ -237,7 +257,13 @@ class LinkEmulator:
     def install_signal_handlers(self) -> None:
         """Route SIGTERM/SIGINT/SIGUSR1/SIGUSR2 through the loop (wakes select)."""
         signal.set_wakeup_fd(self._wake_w, warn_on_full_buffer=False)
-        for signum in (signal.SIGTERM, signal.SIGINT, signal.SIGUSR1, signal.SIGUSR2):
+        for signum in (
+            signal.SIGTERM,
+            signal.SIGINT,
+            signal.SIGUSR1,
+            signal.SIGUSR2,
+            signal.SIGHUP,
+        ):
             signal.signal(signum, self._on_signal)
 
     def _on_signal(self, signum: int, _frame: object) -> None:
@@ -252,6 +278,8 @@ class LinkEmulator:
                 self.set_cut(True)
             elif signum == signal.SIGUSR2:
                 self.set_cut(False)
+            elif signum == signal.SIGHUP:
+                self.arm()
 
     # -- control --------------------------------------------------------------
 
@@ -262,6 +290,36 @@ class LinkEmulator:
             for counters in self.counters:
                 counters.dropped_cut += len(counters.queue)
                 counters.queue.clear()
+
+    def arm(self, now_s: float | None = None) -> list[tuple[float, float]]:
+        """Count the profile's outages from ``now_s`` (default: now); return their windows."""
+        self.model.schedule_origin_s = self.now_s() if now_s is None else now_s
+        self.arms += 1
+        self._outage_logged = None
+        return self.model.outage_windows_s()
+
+    def log(self, line: str) -> None:
+        """One diagnostic line on stderr (ignored once it is gone)."""
+        with contextlib.suppress(BrokenPipeError, ValueError, OSError):
+            self.err.write(f"link_emulator: {line}\n")
+            self.err.flush()
+
+    def track_outage(self, now_s: float | None = None) -> None:
+        """Log when a scheduled outage begins and ends (called each loop turn)."""
+        if not self.profile.outages:
+            return
+        now_s = self.now_s() if now_s is None else now_s
+        outage = self.model.outage_at(now_s)
+        if outage is not None and self._outage_logged is None:
+            origin = self.model.schedule_origin_s
+            self._outage_logged = (origin + outage.start_s, origin + outage.end_s)
+            self.log(
+                f"outage begins at {now_s:.3f} s (scheduled {self._outage_logged[0]:.3f}"
+                f"-{self._outage_logged[1]:.3f} s): dropping every frame"
+            )
+        elif outage is None and self._outage_logged is not None:
+            self.log(f"outage ends at {now_s:.3f} s: forwarding again")
+            self._outage_logged = None
 
     def say(self, line: str) -> None:
         """Write one control line to the parent (ignored once it is gone)."""
@@ -295,6 +353,9 @@ class LinkEmulator:
             elif command == "restore":
                 self.set_cut(False)
                 self.say("OK restore")
+            elif command == "arm":
+                windows = self.arm()
+                self.say("OK arm " + json.dumps({"outages": windows}))
             elif command == "stats":
                 self.say("STATS " + json.dumps(self.stats()))
             elif command == "quit":
@@ -326,6 +387,11 @@ class LinkEmulator:
             "seed": self.seed,
             "cut": self.cut,
             "uptime_s": self.now_s(),
+            "arms": self.arms,
+            "outages": [
+                {"start_s": start_s, "end_s": end_s}
+                for start_s, end_s in self.model.outage_windows_s()
+            ],
             "directions": {
                 f"{a.label}->{b.label}": self.counters[Direction.FORWARD].as_dict(),
                 f"{b.label}->{a.label}": self.counters[Direction.REVERSE].as_dict(),
@@ -384,6 +450,7 @@ class LinkEmulator:
         ):
             self.counters[direction].dropped_loss = model_counts["dropped_loss"]
             self.counters[direction].dropped_queue = model_counts["dropped_queue"]
+            self.counters[direction].dropped_outage = model_counts["dropped_outage"]
 
     def _next_due_s(self) -> float | None:
         heads = [c.queue[0][0] for c in self.counters if c.queue]
@@ -401,6 +468,7 @@ class LinkEmulator:
             self._apply_signals()
             if self.stop:
                 break
+            self.track_outage()
             self._release_due()
             rlist = [*fds, self._wake_r]
             if self.control_fd is not None:

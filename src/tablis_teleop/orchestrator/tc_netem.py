@@ -6,9 +6,12 @@ profile is applied to one interface with ``tc qdisc ... netem``: one-way
 delay, jitter and its distribution, loss. What netem cannot express —
 interference stalls, periodic background load, Gilbert–Elliott bursts — is
 refused with a clear message unless ``allow_partial`` (then it is listed as
-dropped). netem applies to egress only, so put the profile on the slave's
-interface for the slave -> master direction and on the master's for the
-other, or on one side with the round trip in mind.
+dropped). Scheduled outages (profile ``outages``) are always refused, even
+with ``allow_partial``: netem has no time base to schedule them, and a run
+that expects an outage and silently gets none would test nothing. netem
+applies to egress only, so put the profile on the slave's interface for the
+slave -> master direction and on the master's for the other, or on one side
+with the round trip in mind.
 
     python -m tablis_teleop.orchestrator.tc_netem IFACE PROFILE [--direction forward|reverse]
         [--allow-partial] [--dry-run]
@@ -56,6 +59,14 @@ def netem_args(profile: LinkProfile, direction: str = "forward",
         dropped.append("spikes (interference stalls)")
     if profile.load.active:
         dropped.append("load (periodic background load)")
+    if profile.outages:
+        # netem has no notion of time: it cannot take the link down at a
+        # given instant. Never silently dropped, even with allow_partial:
+        # a run that expects an outage and gets none tests nothing.
+        raise ConfigError(profile.name, "outages", [o.start_s for o in profile.outages],
+                          "tc netem cannot schedule link outages (it has no time base); "
+                          "run the profile through the user-space link emulator "
+                          "(the emulated hosts of teleop run)")  # fmt: skip
     if profile.burst.enter_pct > 0.0:
         dropped.append("burst (Gilbert-Elliott loss)")
     if profile.distribution == "uniform" and profile.jitter_ms > 0.0:

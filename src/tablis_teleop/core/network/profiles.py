@@ -3,8 +3,8 @@
 A :class:`LinkProfile` describes what the link between the two emulated hosts
 (master and slave) does to every Ethernet frame: a one-way delay per
 direction, jitter with a chosen distribution, random or bursty loss, a finite
-bandwidth with a FIFO queue, Wi-Fi interference stalls and periodic background
-load. Profiles are read from ``config/netem/*.yaml`` by :func:`load_profile`.
+bandwidth with a FIFO queue, Wi-Fi interference stalls, periodic background
+load and scheduled outages. Profiles are read from ``config/netem/*.yaml`` by :func:`load_profile`.
 
 :class:`LinkModel` turns a profile into a delivery time for each frame given
 the instant it entered the link; it reads no clock, so the same seed and the
@@ -17,6 +17,8 @@ Fig 5.5), ``REVERSE`` the other way.
 
 Delay of a frame entering the link at ``t`` in direction ``d`` (all in s):
 
+0. outage: a frame entering the link during a scheduled outage, or due to
+   leave it during one, is dropped (both directions; see :class:`Outage`);
 1. loss: Bernoulli ``loss_pct``, or a Gilbert-Elliott chain when ``burst`` is
    set (per-frame transitions, so bursts are counted in frames);
 2. queue: transmission starts at ``max(t, end of previous transmission)``;
@@ -37,6 +39,13 @@ Delay of a frame entering the link at ``t`` in direction ``d`` (all in s):
 
 ``jitter_ms`` is the standard deviation of the one-way jitter for every
 distribution, so statistics do not depend on the shape chosen.
+
+Outage times (``outages[].start_s``) are counted like stall and load times,
+from the model's time zero (the link emulator's start), plus the model's
+``schedule_origin_s``: the emulator moves that origin to "now" when it is
+told to ``arm`` (stdin command or SIGHUP), so a run can place the outage
+after its nodes are ready, however long their start-up took. The
+``expected_*`` statistics below leave outages out (they are not a delay).
 """
 
 from __future__ import annotations
@@ -216,6 +225,37 @@ class Load:
 
 
 @dataclass(frozen=True)
+class Outage:
+    """A scheduled link cut: every frame, both directions, is dropped for a while.
+
+    The link is down during ``[start_s, start_s + duration_s)`` of schedule
+    time (module doc: counted from the emulator start or from the last
+    ``arm``). A frame entering the link during the outage is dropped, and so
+    is one already in flight that would leave during it (the radio link is
+    gone, so is what it carried). Unlike a stall nothing is delivered late:
+    the far end sees a gap, as with a Wi-Fi disassociation. ``tc netem``
+    cannot schedule this (:mod:`tablis_teleop.orchestrator.tc_netem`
+    refuses such profiles).
+    """
+
+    start_s: float = 0.0
+    duration_s: float = 0.0
+
+    def __post_init__(self) -> None:
+        require(self.start_s >= 0.0, "Outage", "start_s", self.start_s, "must be >= 0")
+        require(self.duration_s > 0.0, "Outage", "duration_s", self.duration_s, "must be > 0")
+
+    @property
+    def end_s(self) -> float:
+        """End of the outage (exclusive), s of schedule time."""
+        return self.start_s + self.duration_s
+
+    def covers(self, time_s: float) -> bool:
+        """Whether the link is down at ``time_s`` (schedule time)."""
+        return self.start_s <= time_s < self.end_s
+
+
+@dataclass(frozen=True)
 class LinkProfile:
     """What the link between the two hosts does to every frame (module doc: semantics).
 
@@ -232,6 +272,7 @@ class LinkProfile:
         bandwidth_mbit: link rate, Mbit/s; 0 = unlimited (no serialisation delay).
         queue_limit_frames: frames that may wait for transmission before tail drop.
         load: periodic background load (default: duty 0, never on).
+        outages: scheduled link cuts (default: none), sorted and not overlapping.
 
     """
 
@@ -246,8 +287,19 @@ class LinkProfile:
     bandwidth_mbit: float = 0.0
     queue_limit_frames: int = 1000
     load: Load = Load()
+    outages: tuple[Outage, ...] = ()
 
     def __post_init__(self) -> None:
+        for i in range(1, len(self.outages)):
+            previous, outage = self.outages[i - 1], self.outages[i]
+            require(
+                outage.start_s >= previous.end_s,
+                "LinkProfile",
+                f"outages[{i}].start_s",
+                outage.start_s,
+                f"must be >= the end of outages[{i - 1}] ({previous.end_s:g} s): "
+                "sorted, not overlapping",
+            )
         require(bool(self.name.strip()), "LinkProfile", "name", self.name, "must not be empty")
         require(self.jitter_ms >= 0.0, "LinkProfile", "jitter_ms", self.jitter_ms, "must be >= 0")
         require(
@@ -380,6 +432,7 @@ class _DirectionState:
         self.delivered = 0
         self.dropped_loss = 0
         self.dropped_queue = 0
+        self.dropped_outage = 0
 
 
 class LinkModel:
@@ -402,6 +455,8 @@ class LinkModel:
             raise ValueError(f"seed must be >= 0, got {seed}")
         self.profile = profile
         self.seed = seed
+        # Outage times are counted from here (model time, s); see module doc.
+        self.schedule_origin_s = 0.0
         self._stall_cache: dict[int, list[tuple[float, float]]] = {}
         self.reset()
 
@@ -448,6 +503,9 @@ class LinkModel:
         u_loss, u_burst, jitter_unit, load_unit = self._draw(state)
         profile = self.profile
 
+        if self.outage_at(arrival_time_s) is not None:
+            state.dropped_outage += 1
+            return None
         if self._lost(state, u_loss, u_burst):
             state.dropped_loss += 1
             return None
@@ -474,9 +532,27 @@ class LinkModel:
             load = profile.load
             delay_ms += max(0.0, load.extra_delay_ms + load.extra_jitter_ms * load_unit)
         delivery_s = max(tx_end_s + delay_ms * 1e-3, state.last_delivery_s)
+        if self.outage_at(delivery_s) is not None:
+            # In flight when the link went down. The transmission slot was
+            # used, so the queue state above stays as it is.
+            state.dropped_outage += 1
+            return None
         state.last_delivery_s = delivery_s
         state.delivered += 1
         return delivery_s
+
+    def outage_at(self, time_s: float) -> Outage | None:
+        """The outage covering model time ``time_s``, or None when the link is up."""
+        schedule_s = time_s - self.schedule_origin_s
+        for outage in self.profile.outages:
+            if outage.covers(schedule_s):
+                return outage
+        return None
+
+    def outage_windows_s(self) -> list[tuple[float, float]]:
+        """(start, end) of every outage in model time (the origin applied)."""
+        origin = self.schedule_origin_s
+        return [(origin + o.start_s, origin + o.end_s) for o in self.profile.outages]
 
     def stall_release_time_s(self, time_s: float) -> float:
         """Return when a transmission wanting to start at ``time_s`` may start.
@@ -529,6 +605,7 @@ class LinkModel:
                 "delivered": s.delivered,
                 "dropped_loss": s.dropped_loss,
                 "dropped_queue": s.dropped_queue,
+                "dropped_outage": s.dropped_outage,
             }
             for i, s in enumerate(self._dirs)
         }

@@ -15,6 +15,7 @@ from tablis_teleop.core.network.profiles import (
     LinkModel,
     LinkProfile,
     Load,
+    Outage,
     PerDirection,
     Spikes,
     expected_loss_fraction,
@@ -27,7 +28,7 @@ from tablis_teleop.core.network.profiles import (
 
 REPO = Path(__file__).resolve().parents[4]
 NETEM_DIR = REPO / "config" / "netem"
-SHIPPED = ("nominal", "loaded", "interference", "ideal", "test_20ms")
+SHIPPED = ("nominal", "loaded", "interference", "ideal", "test_20ms", "outage_2s")
 
 FWD = Direction.FORWARD
 REV = Direction.REVERSE
@@ -70,6 +71,20 @@ def _delays_s(model: LinkModel, times_s: np.ndarray, direction: Direction = FWD)
         ({"name": "x", "delay": 3.0}, "delay"),
         ({"name": "x", "jitter_ms": "big"}, "jitter_ms"),
         ({"description": "no name"}, "name"),
+        ({"name": "x", "outages": [{"start_s": 1.0, "duration_s": 0.0}]}, "outages[0].duration_s"),
+        ({"name": "x", "outages": [{"start_s": -1.0, "duration_s": 1.0}]}, "outages[0].start_s"),
+        ({"name": "x", "outages": [{"start_s": 1.0, "length_s": 1.0}]}, "outages[0].length_s"),
+        ({"name": "x", "outages": {"start_s": 1.0, "duration_s": 1.0}}, "outages"),
+        (
+            {
+                "name": "x",
+                "outages": [
+                    {"start_s": 5.0, "duration_s": 2.0},
+                    {"start_s": 6.0, "duration_s": 1.0},
+                ],
+            },
+            "outages[1].start_s",
+        ),
     ],
 )
 def test_invalid_profile_names_the_key(mapping, key):
@@ -366,3 +381,48 @@ def test_expected_rtt_matches_monte_carlo(name):
 def test_expected_one_way_includes_serialisation():
     profile = LinkProfile(name="s", bandwidth_mbit=8.0, distribution="none")
     assert expected_one_way_stats(profile, FWD, 1000).mean_ms == pytest.approx(1.0)
+
+
+# --------------------------------------------------------------------------- outages
+
+
+def test_outage_profile_parses_with_the_nominal_link_around_it():
+    profile = load_profile(NETEM_DIR / "outage_2s.yaml")
+    nominal = load_profile(NETEM_DIR / "nominal.yaml")
+    assert profile.outages == (Outage(start_s=12.0, duration_s=2.0),)
+    assert profile.outages[0].end_s == 14.0
+    for key in ("delay_ms", "jitter_ms", "distribution", "loss_pct", "spikes", "load", "burst"):
+        assert getattr(profile, key) == getattr(nominal, key), key
+
+
+def test_outage_drops_every_frame_both_ways_and_nothing_outside():
+    profile = LinkProfile(
+        name="cut", delay_ms=PerDirection(1.0, 1.0), distribution="none",
+        outages=(Outage(start_s=2.0, duration_s=1.0),),
+    )  # fmt: skip
+    model = LinkModel(profile, seed=3)
+    times_s = np.arange(0.0, 4.0, 0.01)
+    for direction in (FWD, REV):
+        out = _deliveries(model, times_s, direction)
+        lost = np.array([d is None for d in out])
+        # Entering during [2, 3), or in flight (1 ms) at 2.0: dropped. All else delivered.
+        expected = (times_s >= 2.0 - 1e-3) & (times_s < 3.0)
+        np.testing.assert_array_equal(lost, expected)
+        delivered = [d for d in out if d is not None]
+        assert all(not 2.0 <= d < 3.0 for d in delivered)
+    counts = model.counters()
+    assert counts["forward"]["dropped_outage"] == counts["reverse"]["dropped_outage"] == 100
+    assert counts["forward"]["dropped_loss"] == 0
+
+
+def test_outage_is_counted_from_the_schedule_origin():
+    profile = LinkProfile(name="cut", distribution="none", outages=(Outage(1.0, 0.5),))
+    model = LinkModel(profile, seed=0)
+    assert model.outage_at(1.2) is not None
+    model.schedule_origin_s = 10.0
+    assert model.outage_at(1.2) is None
+    assert model.outage_at(11.2) == profile.outages[0]
+    assert model.outage_at(11.5) is None  # the end is exclusive
+    assert model.outage_windows_s() == [(11.0, 11.5)]
+    assert model.delivery_time_s(11.0, 100, FWD) is None
+    assert model.delivery_time_s(11.6, 100, FWD) == pytest.approx(11.6)
