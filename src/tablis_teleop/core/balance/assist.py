@@ -141,6 +141,9 @@ class BalanceConfig:
     com_cutoff_hz: float = param(1.0, "extra COM low-pass cutoff [impl]", lo=0.01, hi=50.0)
     com_filter_q: float = param(0.5, "extra COM low-pass Q (0.5: no overshoot)", lo=0.1, hi=2.0)
     limbs_follow_com: bool = param(True, "hands and head move with the assisted COM (ours)")
+    limbs_follow_com_highpass_hz: float = param(
+        0.3, "the limb shift is high-passed: a steady COM lag fades from the hands", lo=0.0, hi=10.0
+    )
     max_landing_speed_mps: float = param(0.4, "V_f_max, mean downward foot speed", lo=0.01, hi=5.0)
     unknown_terrain_mode: bool = param(False, "start in unknown-terrain mode (thesis 6.2)")
     unknown_terrain_landing_speed_mps: float = param(
@@ -641,6 +644,8 @@ class BalanceAssist:
         self._last_input_t_s = -math.inf
         self._last_state: BalanceStateData | None = None
         self._last_output: WholeBodyTargets | None = None
+        self._limb_shift_raw = np.zeros(2)  # last raw torso shift (m), for the high-pass
+        self._limb_shift = np.zeros(2)  # its high-passed value applied to hands and head
         if initial is not None:
             self._initialise(_unpack(initial), contacts)
 
@@ -1082,8 +1087,18 @@ class BalanceAssist:
             # jumping operator torso jump; the smoother then slows every joint to the arm's
             # pace (T = max_i T_i), the IK posture's COM lags the assisted COM by 1-2 cm and
             # catches up with a ZMP spike 0.3-0.5 m outside the feet (Fig 3.11 sweep).
-            shift = np.array([result.com_m[0] - com_target[0], result.com_m[1] - com_target[1],
-                              0.0])  # fmt: skip
+            # High-passed (first order, limbs_follow_com_highpass_hz; 0 = none): while walking
+            # the assisted COM trails the operator's by a steady offset, which must not drag the
+            # hands behind the operator's; a square-wave edge still carries them with the torso.
+            raw = np.array([result.com_m[0] - com_target[0], result.com_m[1] - com_target[1]])
+            fc = cfg.limbs_follow_com_highpass_hz
+            if fc > 0.0:
+                decay = 1.0 / (1.0 + 2.0 * math.pi * fc * dt)
+                self._limb_shift = decay * (self._limb_shift + raw - self._limb_shift_raw)
+            else:
+                self._limb_shift = raw
+            self._limb_shift_raw = raw
+            shift = np.array([self._limb_shift[0], self._limb_shift[1], 0.0])
             rhand = (np.asarray(rhand[0], dtype=float) + shift, rhand[1])
             lhand = (np.asarray(lhand[0], dtype=float) + shift, lhand[1])
             head = (np.asarray(head[0], dtype=float) + shift, head[1])

@@ -324,7 +324,7 @@ def test_hands_and_head_ride_on_the_assisted_torso(follow):
     # Regression (Fig 3.11 sweep on Talos): hands carried by a square-wave operator torso
     # jumped 0.17 m per edge while the COM was limited; the smoother then held every joint
     # back to the arm's pace and the IK posture's COM caught up with 0.3-0.5 m ZMP spikes.
-    cfg = BalanceConfig(limbs_follow_com=follow)
+    cfg = BalanceConfig(limbs_follow_com=follow, limbs_follow_com_highpass_hz=0.0)
     assist = BalanceAssist(cfg)
     feet = ((0.0, -0.1, 0.0), (0.0, 0.1, 0.0))
     standing(assist, 200, targets=make_targets((0.0, 0.0, 0.9), *feet))
@@ -340,3 +340,20 @@ def test_hands_and_head_ride_on_the_assisted_torso(follow):
         assert np.allclose(out.head.position_m[:2], out.com.position_m[:2], atol=1e-9)
     else:  # the hand is already where the operator's torso went
         assert out.right_hand.position_m[1] == pytest.approx(0.1 - 0.3)
+
+
+def test_limb_shift_is_high_passed_so_a_steady_com_lag_leaves_the_hands():
+    # Walking-like: the operator torso moves steadily (0.05 m/s sideways, inside the feet); the
+    # assisted COM trails it by the LPF's steady lag. Without the high-pass the hands trail the
+    # operator's hands by the same offset; with it they come back onto them.
+    feet = ((0.0, -0.1, 0.0), (0.0, 0.1, 0.0))
+    errors = {}
+    for fc in (0.0, 0.3):
+        assist = BalanceAssist(BalanceConfig(limbs_follow_com_highpass_hz=fc))
+        standing(assist, 200, targets=make_targets((0.0, -0.05, 0.9), *feet))
+        for k in range(1000):  # 2 s ramp from y = -0.05 to +0.05
+            target = make_targets((0.0, -0.05 + 0.05 * k * DT, 0.9), *feet)
+            out, _ = assist.step((201 + k) * DT, DT, target, None)
+        errors[fc] = out.right_hand.position_m[1] - target.right_hand.position_m[1]
+    assert errors[0.0] < -0.01, errors  # trails by ~ v x lag
+    assert abs(errors[0.3]) < 0.2 * abs(errors[0.0]), errors
