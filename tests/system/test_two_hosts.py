@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import subprocess
 
 import numpy as np
@@ -68,3 +69,18 @@ def test_interference_shows_stalls_of_100_ms(tmp_path):
     assert rtt_ms.max() < longest_ms + 150.0  # a stall plus host noise, not a second one
     master_ms = samples["master"].rtt_s * 1e3
     assert np.mean(master_ms >= 100.0) < 0.005  # the master segment never crosses the link
+
+
+def test_outage_profile_is_armed_at_readiness_and_drops_frames(tmp_path):
+    # outage_2s: nominal + 2 s without any frame, 12 s after readiness (not after the
+    # emulator's start, which is before the nodes are up).
+    samples, bag = _run(tmp_path, "outage_2s", 16.0)
+    stats = json.loads((bag / "link_stats.json").read_text())
+    assert stats["arms"] == 1 and len(stats["outages"]) == 1, stats
+    window = stats["outages"][0]
+    assert window["end_s"] - window["start_s"] == pytest.approx(2.0)
+    dropped = {d: v["dropped_outage"] for d, v in stats["directions"].items()}
+    assert all(n > 0 for n in dropped.values()), dropped
+    # The slave segment crosses the link: its probes sent during the outage were lost.
+    slave = samples["slave"].summary()
+    assert slave["loss"] > 0.0, slave

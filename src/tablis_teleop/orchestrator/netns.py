@@ -640,6 +640,15 @@ class EmulatedHosts:
         line = self._client("link_stats").request("stats", "STATS ", self.control_timeout_s)
         return json.loads(line[len("STATS ") :])
 
+    def arm_link_schedule(self) -> dict[str, Any]:
+        """Restart the profile's outage schedule now (its ``start_s`` count from this call).
+
+        Returns the emulator's answer: ``{"outages": [[start, end], ...]}`` in
+        emulator seconds.
+        """
+        line = self._client("arm_link_schedule").request("arm", "OK arm ", self.control_timeout_s)
+        return json.loads(line[len("OK arm ") :])
+
     def cut_link(self) -> None:
         """Drop every frame, including those in flight, until :meth:`restore_link`.
 

@@ -351,8 +351,16 @@ def execute(plan: Plan, stream: Any = None) -> int:
                 sink.info("hosts up: " + ", ".join(
                     f"{h} ({net.netns_name(h)}, {net.address(h)})" for h in hosts)
                     + f"; link profile {plan.profile.name!r}")  # fmt: skip
+                on_ready = None
+                if plan.profile.outages:
+                    # Outages count from readiness, not from the emulator's start (nodes up).
+                    def on_ready(net=net) -> None:
+                        armed = net.arm_link_schedule()
+                        sink.info(f"link outages armed at readiness: {armed['outages']} "
+                                  "(emulator s)")  # fmt: skip
+
                 code = _run_processes(plan, sink, {h: net.exec_prefix(h) for h in hosts},
-                                      stop_requested)  # fmt: skip
+                                      stop_requested, on_ready)  # fmt: skip
                 stats = net.link_stats()
                 (plan.run_dir / "link_stats.json").write_text(json.dumps(stats, indent=2))
                 if plan.options.record is not None:
@@ -412,7 +420,7 @@ def _wait(what: str, predicate: Any, processes: list[ManagedProcess], timeout_s:
 
 
 def _run_processes(plan: Plan, sink: LogSink, prefixes: dict[str, list[str]],
-                   stop_requested: list[str]) -> int:  # fmt: skip
+                   stop_requested: list[str], on_ready: Any = None) -> int:  # fmt: skip
     readiness = _Readiness()
     started: list[ManagedProcess] = []
     timeout_s = plan.options.readiness_timeout_s
@@ -446,6 +454,8 @@ def _run_processes(plan: Plan, sink: LogSink, prefixes: dict[str, list[str]],
                       timeout_s, stop_requested)  # fmt: skip
         sink.info(f"graph {plan.graph.name!r} ready in {time.monotonic() - t0:.1f} s "
                   f"({len(plan.nodes)} nodes, domain {plan.domain_id})")  # fmt: skip
+        if on_ready is not None:
+            on_ready()
         t_ready = time.monotonic()
         lockstep = plan.graph.clock == "lockstep"
         sim_ready_s = dict(readiness.sim_time_s)
