@@ -6,6 +6,9 @@ Topics:
     in   /slave/limb_wrenches          LimbWrenches (best effort): the slave's hand and foot
                                        wrenches, world axes; absent or stale → no feedback
     in   /slave/floor_heights          FloorHeights: floor under each slave foot; absent → 0 m
+    in   /teleop/mode                  TeleopMode (reliable, transient local): while dual_arm
+                                       is on, the grips are coupled at the relative pose they
+                                       had when it came on (task-oriented mode, thesis 6.4)
     out  /master/joint_torque_command  sensor_msgs/JointState: effort = joint torque (N m),
                                        stamped with the joint state it answers
     out  /master/haptic_state          HapticState: every Eq 5.1 term (every haptic_every cycles;
@@ -47,7 +50,7 @@ from pathlib import Path
 import numpy as np
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
-from tablis_interfaces.msg import FloorHeights, HapticState, LimbWrenches, MasterState
+from tablis_interfaces.msg import FloorHeights, HapticState, LimbWrenches, MasterState, TeleopMode
 from tablis_interfaces.msg import MotorThermalState as MotorThermalStateMsg
 
 from sim.tablis.model import DEFAULT_DESCRIPTION, joint_thermal, load_tablis
@@ -58,6 +61,7 @@ from tablis_teleop.core.haptics.controller import HapticController, HapticContro
 from tablis_teleop.nodes.base import STREAM_QOS, RejectionCounter, run_node, wall_ns
 from tablis_teleop.nodes.params import declare_params
 from tablis_teleop.nodes.probe_reflector import ProbeReflector
+from tablis_teleop.nodes.teleop_mode import MODE_QOS, MODE_TOPIC
 
 JOINT_STATE_TOPIC = "/master/joint_states"
 COMMAND_TOPIC = "/master/joint_torque_command"
@@ -111,6 +115,7 @@ class TablisControllerNode(Node):
         self.create_subscription(JointState, JOINT_STATE_TOPIC, self._on_joint_state, STREAM_QOS)
         self.create_subscription(LimbWrenches, WRENCHES_TOPIC, self._on_wrenches, STREAM_QOS)
         self.create_subscription(FloorHeights, FLOOR_TOPIC, self._on_floor, STREAM_QOS)
+        self.create_subscription(TeleopMode, MODE_TOPIC, self._on_mode, MODE_QOS)
         self.reflector = ProbeReflector(self, "master")
         self.get_logger().info(
             f"TABLIS {self.tablis.description.name}: {len(self.joint_names)} joints, "
@@ -123,6 +128,9 @@ class TablisControllerNode(Node):
             self.controller.set_slave_wrenches(from_msg(msg))
         except InputRejected as exc:
             self.feedback_rejections.reject(exc)
+
+    def _on_mode(self, msg: TeleopMode) -> None:
+        self.controller.set_dual_arm(bool(msg.dual_arm))
 
     def _on_floor(self, msg: FloorHeights) -> None:
         try:

@@ -61,6 +61,10 @@ from numpy.typing import NDArray
 from tablis_teleop.core.config import param, require
 from tablis_teleop.core.errors import InputRejected
 from tablis_teleop.core.haptics import terms
+from tablis_teleop.core.haptics.dual_arm_coupling import (
+    DualArmCouplingConfig,
+    dual_arm_coupling_wrenches,
+)
 from tablis_teleop.core.haptics.feedback import SlaveFeedback, SlaveFeedbackConfig
 from tablis_teleop.core.haptics.floor import (
     FloorHeights,
@@ -77,12 +81,14 @@ from tablis_teleop.core.haptics.thermal import (
     derating,
 )
 from tablis_teleop.core.haptics.types import MasterState, MotorThermalState
+from tablis_teleop.core.kinematics.dual_arm import relative_pose, transform
 from tablis_teleop.core.types import LIMBS, HapticState, LimbHaptics, LimbWrenches, Pose
 from tablis_teleop.core.types import FloorHeights as FloorHeightsSample
 
 Vec = NDArray[np.float64]
 
 LEFT_FOOT, RIGHT_FOOT = LIMBS.index("left_foot"), LIMBS.index("right_foot")
+LEFT_HAND, RIGHT_HAND = LIMBS.index("left_hand"), LIMBS.index("right_hand")
 #: How often the motor thermal model advances (s); see ``_step_thermal``.
 THERMAL_PERIOD_S = 0.01
 FEET = (LEFT_FOOT, RIGHT_FOOT)
@@ -217,6 +223,7 @@ class HapticControllerConfig:
     lock: FootLockConfig = field(default_factory=FootLockConfig)
     workspace: WorkspaceConfig = field(default_factory=WorkspaceConfig)
     thermal: ThermalConfig = field(default_factory=ThermalConfig)
+    dual_arm: DualArmCouplingConfig = field(default_factory=DualArmCouplingConfig)
 
 
 @dataclass(frozen=True)
@@ -290,6 +297,8 @@ class HapticController:
         n = master.n_joints
         self._derive_gains(config)
         self.feedback = SlaveFeedback(config.slave)
+        self._dual_arm_on = False
+        self._grip_coupling: np.ndarray | None = None  # frozen L_T_R of the grips (4, 4)
         self.floor_heights = FloorHeights(config.floor)
         self.contacts = FootContacts(config.floor)
         self.odometry = FloorOdometry()
@@ -406,6 +415,10 @@ class HapticController:
             raise InputRejected("joint_state", q.tolist(), "non-finite position or velocity")
         return q, v
 
+    def set_dual_arm(self, on: bool) -> None:
+        """Task-oriented dual-arm mode on/off: couple the grips at their current relative pose."""
+        self._dual_arm_on = bool(on)
+
     def step(self, t_s: float, dt_s: float, q_rad: Vec, v_radps: Vec) -> HapticOutput:
         """One control cycle at time ``t_s`` (``dt_s`` after the previous one)."""
         if not (dt_s > 0.0 and math.isfinite(dt_s)):
@@ -511,6 +524,21 @@ class HapticController:
             wrenches[4, LEFT_FOOT, :3], wrenches[4, RIGHT_FOOT, :3] = left, right
         else:
             self._lock_offset = None
+        if self._dual_arm_on:
+            # Task-oriented dual-arm mode (thesis 6.4): the grips are coupled to the relative
+            # pose they had when the mode came on, equal and opposite (the f_friction slot:
+            # a relative-pose lock, like the feet's in double stance).
+            lh, rh = limbs[LEFT_HAND], limbs[RIGHT_HAND]
+            if self._grip_coupling is None:
+                self._grip_coupling = relative_pose(
+                    transform(lh.position_m, lh.rotation), transform(rh.position_m, rh.rotation)
+                )
+            wrenches[4, LEFT_HAND], wrenches[4, RIGHT_HAND] = dual_arm_coupling_wrenches(
+                lh.position_m, lh.rotation, lh.twist, rh.position_m, rh.rotation, rh.twist,
+                self._grip_coupling, c.dual_arm,
+            )  # fmt: skip
+        else:
+            self._grip_coupling = None
         if c.workspace.enabled:
             w = c.workspace
             for i, limb in enumerate(limbs):

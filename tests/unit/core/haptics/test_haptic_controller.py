@@ -152,3 +152,27 @@ def test_master_model_validation():
     with pytest.raises(Exception, match="tau_limit_nm"):
         MasterModel(MASTER.model, MASTER.ee_frames, MASTER.q_home_rad, -MASTER.tau_limit_nm,
                     MASTER.tau_continuous_nm)  # fmt: skip
+
+
+def test_dual_arm_mode_couples_the_grips_equal_and_opposite():
+    # Task-oriented mode (thesis 6.4): on activation the grips' relative pose is frozen;
+    # moving one grip away from it pulls both back with equal and opposite forces.
+    ctl = HapticController(MASTER, _only())
+    q = MASTER.q_home_rad.copy()
+    zero = np.zeros(27)
+    lh, rh = LIMBS.index("left_hand"), LIMBS.index("right_hand")
+    out = ctl.step(0.0, DT, q, zero)
+    assert np.allclose(out.haptic.limbs[lh].f_friction, 0.0)  # off: no coupling
+    ctl.set_dual_arm(True)
+    out = ctl.step(DT, DT, q, zero)  # freezes the current relative pose
+    assert np.allclose(out.haptic.limbs[lh].f_friction, 0.0, atol=1e-9)
+    q_moved = q.copy()
+    q_moved[TABLIS.joint_names.index("left_elbow_pitch")] += 0.2  # the left grip moves away
+    out = ctl.step(2 * DT, DT, q_moved, zero)
+    f_left = out.haptic.limbs[lh].f_friction[:3]
+    f_right = out.haptic.limbs[rh].f_friction[:3]
+    assert np.linalg.norm(f_left) > 1.0
+    assert np.allclose(f_left, -f_right, atol=1e-9)
+    ctl.set_dual_arm(False)
+    out = ctl.step(3 * DT, DT, q_moved, zero)
+    assert np.allclose(out.haptic.limbs[lh].f_friction, 0.0)
