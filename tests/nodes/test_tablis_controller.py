@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
-from tablis_interfaces.msg import DelayProbe, HapticState, LimbWrenches, MasterState
+from tablis_interfaces.msg import DelayProbe, HapticState, LimbWrenches, MasterState, TeleopMode
 
 from sim.tablis.model import load_tablis
 from tablis_teleop.conversions import from_msg, header, ns_from_time, to_msg
@@ -22,6 +22,7 @@ from tablis_teleop.nodes.tablis_controller import (
     WRENCHES_TOPIC,
     TablisControllerNode,
 )
+from tablis_teleop.nodes.teleop_mode import MODE_QOS, MODE_TOPIC
 
 TABLIS = load_tablis()
 NAMES = list(TABLIS.joint_names)
@@ -138,3 +139,25 @@ def test_embeds_the_master_probe_reflector(ros, controller):
     pub.publish(DelayProbe(seq=7, segment="master", sent_wall_ns=1))
     assert ros.spin_until(lambda: len(back) == 1, 5.0)
     assert back[0].reflected_by.endswith("tablis_controller")
+
+
+def test_dual_arm_mode_from_teleop_mode_couples_the_grips(ros, controller):
+    node, pubs, out = controller
+    mode_pub = ros.publisher(TeleopMode, MODE_TOPIC, MODE_QOS)
+    t0 = 10**9
+    _send(ros, pubs, out, _joint_state(t0))
+    mode_pub.publish(TeleopMode(state=1, dual_arm=True))
+    assert ros.spin_until(lambda: node.controller._dual_arm_on, 5.0)
+    _send(ros, pubs, out, _joint_state(t0 + 10**6))  # the grips' relative pose is frozen here
+    q = TABLIS.master.q_home_rad.copy()
+    q[NAMES.index("left_elbow_pitch")] += 0.2
+    _send(ros, pubs, out, _joint_state(t0 + 2 * 10**6, q))
+    assert ros.spin_until(lambda: len(out["haptic"]) >= 3, 5.0)
+    limbs = {lh.limb: lh for lh in out["haptic"][-1].limbs}
+    f_left = np.array([limbs["left_hand"].f_friction.force.x, limbs["left_hand"].f_friction.force.y,
+                       limbs["left_hand"].f_friction.force.z])  # fmt: skip
+    f_right = np.array([limbs["right_hand"].f_friction.force.x,
+                        limbs["right_hand"].f_friction.force.y,
+                        limbs["right_hand"].f_friction.force.z])  # fmt: skip
+    assert np.linalg.norm(f_left) > 1.0
+    assert np.allclose(f_left, -f_right, atol=1e-6)
