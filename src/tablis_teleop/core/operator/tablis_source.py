@@ -39,7 +39,10 @@ odometry started over at the origin): the new states are re-anchored in
 the world — moved and turned in the floor plane so that the middle of the
 feet and the heading continue where the last state before the restart
 left them — so the robot's targets do not jump back to where the walk
-began; ``restarts`` counts them.
+began; ``restarts`` counts them. The same after a gap of at least
+``resume_gap_s`` of master time between two states (a link outage while
+the operator walked on): the robot resumes from where it held, not with a
+leap to where the operator has gone; ``resumes`` counts those.
 """
 
 from __future__ import annotations
@@ -84,6 +87,10 @@ class TablisSourceConfig:
     support_lateral_ratio: float = param(
         1.0, "single support: share of the lateral way from mid-feet to the stance foot",
         lo=0.0, hi=1.0,
+    )  # fmt: skip
+    resume_gap_s: float = param(
+        0.5, "a master-time gap this long (link outage) re-anchors like a restart (s)",
+        lo=0.01, hi=60.0,
     )  # fmt: skip
 
 
@@ -161,6 +168,7 @@ class TablisSource(OperatorSource):
         #: Master states pushed in total, and master restarts seen.
         self.pushed = 0
         self.restarts = 0
+        self.resumes = 0
 
     def reset(self) -> None:
         """Forget every master state (the tracker restarted)."""
@@ -198,6 +206,10 @@ class TablisSource(OperatorSource):
             or state.walked_distance_m < last.walked_distance_m - 1e-9
         ):
             self._reanchor(state)
+        elif last is not None and state.stamp_ns - last.stamp_ns >= self.config.resume_gap_s * 1e9:
+            self._reanchor(state)
+            self.restarts -= 1
+            self.resumes += 1
         dt_s = 0.0 if previous_ns is None else max(state.stamp_ns - previous_ns, 0) * 1e-9
         anchored = moved_in_floor_plane(state, self._anchor_yaw_rad, self._anchor_xy)
         self._sample = self._convert(t_s, anchored, dt_s)

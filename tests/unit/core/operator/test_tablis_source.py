@@ -220,3 +220,22 @@ def _robot_initial():
 
     robot = load_robot("talos")
     return targets_from_posture(robot, robot.q_initial)
+
+
+def test_resume_after_a_link_outage_continues_where_the_robot_held():
+    # The operator walked on 0.6 m while the link was down (2 s of master time): the first
+    # state after the outage must not make the targets leap 0.6 m ahead.
+    source = TablisSource(TablisSourceConfig(com_max_speed_mps=100.0))
+    source.push(master_state(10 * STEP_NS, odometry_x_m=0.2))
+    before = source.sample(0.0)
+    source.push(master_state(10 * STEP_NS + 2 * 10**9, odometry_x_m=0.8))
+    after = source.sample(2.0)
+    assert source.resumes == 1 and source.restarts == 0
+    np.testing.assert_allclose(after.poses[LEFT_FOOT, :3], before.poses[LEFT_FOOT, :3], atol=1e-12)
+    # A short gap (a late packet) is ordinary walking: the targets follow the odometry.
+    source.push(master_state(10 * STEP_NS + 2 * 10**9 + 50 * STEP_NS, odometry_x_m=0.85))
+    later = source.sample(2.05)
+    assert source.resumes == 1
+    np.testing.assert_allclose(
+        later.poses[LEFT_FOOT, :3], before.poses[LEFT_FOOT, :3] + [0.05, 0, 0], atol=1e-12
+    )
