@@ -31,14 +31,12 @@ from __future__ import annotations
 
 import dataclasses
 import os
-import re
 import signal
-import subprocess
-import time
 
 import numpy as np
 import pytest
-from system_helpers import TELEOP, OutputReader, requires_root, teleop_env
+from bilateral_hosts import HOSTS, slave_sim_s, start_host, stop, wait_sim
+from system_helpers import requires_root
 
 from tablis_teleop.analysis.bags import read_topics
 from tablis_teleop.analysis.metrics import attach_motion, falls_metrics
@@ -50,17 +48,11 @@ from tablis_teleop.orchestrator.netns import EmulatedHosts
 
 pytestmark = [pytest.mark.slow, pytest.mark.netns, requires_root]
 
-HOSTS = {"master": "10.231.0.1/24", "slave": "10.231.0.2/24"}  # the graph's addresses
-# pace_timeout_s (wall s): after that long without the slave clock the master runs on
-# unpaced, so its controller sees the slave's wrenches go stale (tablis_sim doc).
-SETS = ("--set", "operator_tracker.tracker.countdown_s=1.5",
-        "--set", "tablis_sim.intent_start_s=3.0", "--set", "tablis_sim.pace_timeout_s=3.0")  # fmt: skip
 OUTAGE_AFTER_ARM_S = 3.0  # wall s from arming to the cut
 # The slave alone runs at RTF ~0.05-0.1 on a loaded 2-core machine (runs: 15 s wall of
 # outage -> 0.8 s of sim-time dropout; 36 s -> 4.0 s), so 36 s wall is 2-4 s of the
 # slave's sim time, at least the 2 s.
 OUTAGE_WALL_S = 36.0
-_SIM_RE = re.compile(r"\[humanoid_sim\].*\bsim (\d+(?:\.\d+)?) s in ")
 
 # Bounds. The master feeds back the shaped slave foot forces (~30-60 N for both feet
 # while walking, spikes to ~500 N at impacts); the fade is a smoothstep over 0.1 s, at
@@ -74,34 +66,6 @@ MAX_TARGET_STEP_M = 0.02
 FLOOR_TOL_M = 0.01
 MIN_SOLE_FZ_N = 10.0
 FEET = ("left_foot", "right_foot")
-
-
-def _start(net: EmulatedHosts, host: str, *args: str) -> OutputReader:
-    proc = subprocess.Popen(
-        [*net.exec_prefix(host), str(TELEOP), "run", "--graph", "bilateral_two_host",
-         "--only-host", host, "--duration", "0", "--readiness-timeout", "300", *SETS, *args],
-        env=teleop_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-        stdin=subprocess.DEVNULL,
-    )  # fmt: skip
-    return OutputReader(proc)
-
-
-def _slave_sim_s(slave: OutputReader) -> float:
-    times = [float(m.group(1)) for line in list(slave.lines) if (m := _SIM_RE.search(line))]
-    return times[-1] if times else 0.0
-
-
-def _wait_sim(slave: OutputReader, t_s: float, timeout_s: float) -> None:
-    deadline = time.monotonic() + timeout_s
-    while _slave_sim_s(slave) < t_s:
-        if time.monotonic() > deadline or slave.proc.poll() is not None:
-            raise AssertionError(f"slave sim did not reach {t_s} s:\n" + slave.text()[-5000:])
-        time.sleep(0.5)
-
-
-def _stop(reader: OutputReader, timeout_s: float = 120.0) -> int:
-    reader.proc.send_signal(signal.SIGINT)
-    return reader.proc.wait(timeout=timeout_s)
 
 
 def _max_step_per_cycle(t_s: np.ndarray, x: np.ndarray, cycle_s: float) -> float:
@@ -120,20 +84,20 @@ def test_link_outage_slave_holds_feedback_fades_both_resume_smoothly(tmp_path):
     )
     slave_bag, master_bag = tmp_path / "slave_bag", tmp_path / "master_bag"
     with EmulatedHosts("bo1", HOSTS, profile, seed=0) as net:
-        slave = _start(net, "slave", "--record", str(slave_bag))
-        master = _start(net, "master", "--record", str(master_bag))
+        slave = start_host(net, "slave", "--record", str(slave_bag))
+        master = start_host(net, "master", "--record", str(master_bag))
         try:
             slave.wait_for("phase sync", 900)
-            _wait_sim(slave, _slave_sim_s(slave) + 5.0, 900)  # the master walks
+            wait_sim(slave, slave_sim_s(slave) + 5.0, 900)  # the master walks
             pid = net.emulator_pid
             assert pid is not None
             os.kill(pid, signal.SIGHUP)  # arm: the outage starts OUTAGE_AFTER_ARM_S from now
             slave.wait_for("operator input lost: holding", 300)
             slave.wait_for("operator input back: resuming", 900)
-            _wait_sim(slave, _slave_sim_s(slave) + 4.0, 900)
+            wait_sim(slave, slave_sim_s(slave) + 4.0, 900)
             stats = net.link_stats()
-            assert _stop(master) == 0, master.text()[-4000:]
-            assert _stop(slave) == 0, slave.text()[-4000:]
+            assert stop(master) == 0, master.text()[-4000:]
+            assert stop(slave) == 0, slave.text()[-4000:]
         finally:
             for reader in (slave, master):
                 if reader.proc.poll() is None:
