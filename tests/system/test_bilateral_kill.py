@@ -49,7 +49,10 @@ def test_a_stopped_side_leaves_the_other_safe_and_a_restart_resumes(tmp_path):
             wait_sim(slave, slave_sim_s(slave) + 4.0, 900)
             # 3. The slave side stops: the master's feedback fades out (it runs on unpaced).
             assert stop(slave) == 0, slave.text()[-4000:]
-            time.sleep(15.0)
+            master2.wait_for("pace clock /slave/clock silent", 300)
+            # Wall time: the unpaced master runs on (RTF 0.01-0.5: 0.3-15 s of its sim
+            # time), long enough for the feedback to go stale and fade (0.05 s + 0.1 s).
+            time.sleep(30.0)
             assert master2.proc.poll() is None, master2.text()[-4000:]
             assert stop(master2) == 0, master2.text()[-4000:]
         finally:
@@ -57,19 +60,31 @@ def test_a_stopped_side_leaves_the_other_safe_and_a_restart_resumes(tmp_path):
                 if reader is not None and reader.proc.poll() is None:
                     reader.proc.kill()
                     reader.proc.wait(timeout=30)
-    assert "pace clock /slave/clock silent" in master2.text(), master2.text()[-4000:]
 
     slave_rec = load_recording(tmp_path / "slave_bag")
-    falls = falls_metrics(slave_rec)
-    assert falls["available"] and falls["fallen"] is False, falls
-    # While held (status dropout), both feet's contact intent was LANDED.
-    dropout_stamps, dropout = set(), []
+    dropout_stamps, dropout, timeline = set(), [], []
     for _h, _topic, _t, msg in read_topics(tmp_path / "slave_bag", ("/operator/status",)):
         kv = {v.key: v.value for v in msg.status[0].values}
         dropout.append(kv["dropout"] == "true")
+        t_s = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        if not timeline or timeline[-1][1:] != (kv["phase"], dropout[-1]):
+            timeline.append((round(t_s, 3), kv["phase"], dropout[-1]))
         if dropout[-1]:
             dropout_stamps.add((msg.header.stamp.sec, msg.header.stamp.nanosec))
+    print(f"\nslave tracker (sim s, phase, dropout): {timeline}")
+    falls = falls_metrics(slave_rec)
+    assert falls["available"] and falls["fallen"] is False, (falls, timeline)
+    # While held (status dropout), both feet's contact intent was LANDED.
     assert any(dropout) and not any(dropout[-20:])  # held once, following again at the end
+    # Held long enough (>= 3 s of sim time), the COM is centred: both soles carry weight.
+    hold = [t for t, _phase, lost in timeline if lost]
+    t_w = slave_rec.col("/slave/limb_wrenches", "t_s")
+    resumed_s = min(t for t, _phase, lost in timeline if not lost and t > hold[-1])
+    in_end = (t_w > resumed_s - 0.5) & (t_w < resumed_s - 0.1)
+    fz = [np.median(slave_rec.col("/slave/limb_wrenches", f"{f}_force_n")[in_end, 2])
+          for f in ("left_foot", "right_foot")]  # fmt: skip
+    print(f"sole Fz at the end of the hold: {np.round(fz, 1)} N")
+    assert min(fz) > 0.3 * sum(fz), fz
     held = [
         (m.left_contact_intent, m.right_contact_intent)
         for _h, _topic, _t, m in read_topics(tmp_path / "slave_bag", ("/operator/targets",))
@@ -77,9 +92,28 @@ def test_a_stopped_side_leaves_the_other_safe_and_a_restart_resumes(tmp_path):
     ]
     assert len(held) > 10 and set(held) == {(1, 1)}, set(held)  # ContactIntent.LANDED
 
-    master_rec = load_recording(tmp_path / "master_bag2")
+    check_master_feedback_fades(load_recording(tmp_path / "master_bag2"))
+
+
+# HapticState at 100 Hz (haptic_every 10 at 1 kHz); the stale fade lasts 0.1 s.
+FADE_SAMPLES = 11
+
+
+def check_master_feedback_fades(master_rec) -> None:
+    """Fresh feedback first; after the slave stopped, stale to the end and faded to zero.
+
+    How much master sim time follows the stop depends on the machine's load
+    (the unpaced master ran at RTF 0.01-0.5 in runs), so the check starts at
+    the last fresh sample rather than at a fixed distance from the end.
+    """
     stale = master_rec.col("/master/haptic_state", "feedback_stale").astype(bool)
-    assert not stale.all() and stale[-50:].all()  # fresh feedback first, stale at the end
+    fresh = np.flatnonzero(~stale)
+    assert fresh.size, "the master never had fresh feedback"
+    first_stale = int(fresh[-1]) + 1
+    n_stale = len(stale) - first_stale
+    print(f"master: {n_stale} stale haptic samples after the slave stopped")
+    assert n_stale > FADE_SAMPLES, n_stale  # stale to the end, long enough to see the fade
     for limb in ("left_foot", "right_foot", "left_hand", "right_hand"):
         f = master_rec.col("/master/haptic_state", f"{limb}_f_slave_n")
-        assert np.all(np.nan_to_num(f[-20:]) == 0.0), (limb, f[-20:])
+        faded = np.nan_to_num(f[first_stale + FADE_SAMPLES :])
+        assert np.all(faded == 0.0), (limb, faded)

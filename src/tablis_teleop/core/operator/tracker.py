@@ -47,8 +47,13 @@ Phases (``TrackerPhase``):
 **Dropout**: no accepted sample for more than ``input_timeout_s`` (0.1 s).
 The last targets are held with both contact intents LANDED — the operator's
 intent is unknown, and both feet on the floor is the safe one (the balance
-assist then lands a lifted foot). When valid input returns, following
-resumes blended from the held targets. Rejected samples never reach the
+assist then lands a lifted foot). A dropout longer than
+``hold_centre_after_s`` (0.5 s: a lost link or a stopped master, not a
+tracker glitch) also moves the held COM target, over ``hold_centre_s``
+(smoothstep), to the middle of the two held feet in the floor plane: the
+safe double-support posture, weight on both feet, rather than a COM left
+over the foot that was the stance foot when the input stopped. When valid
+input returns, following resumes blended from the held targets. Rejected samples never reach the
 output: the previous targets are repeated.
 
 Outside SYNC (WAITING, COUNTDOWN, IDLE, HOLD) both intents are LANDED too,
@@ -125,6 +130,15 @@ class TrackerConfig:
     )
     land_force_n: float = param(
         50.0, "operator foot landed above this sole force (N)", lo=0.0, hi=5000.0
+    )
+    hold_centre_after_s: float = param(
+        0.5,
+        "a dropout this long also centres the held COM between the held feet (s)",
+        lo=0.0,
+        hi=600.0,
+    )
+    hold_centre_s: float = param(
+        1.0, "time to move the held COM to the feet's middle (s)", lo=0.0, hi=60.0
     )
 
     def __post_init__(self) -> None:
@@ -318,6 +332,8 @@ class OperatorTracker:
         self._blend_from = self._output
         self._blend_start_s = -math.inf
         self._held = False
+        self._hold_start_s = 0.0
+        self._hold_pose = self._output
         self._hands_swapped = False
         self._feet_swapped = False
         self._rejected = dict.fromkeys(REJECTION_KINDS, 0)
@@ -499,7 +515,11 @@ class OperatorTracker:
             self._start_blend(t_s)
             ratio = self._ratio(t_s)
         if dropout:
-            self._held = True
+            if not self._held:
+                self._held = True
+                self._hold_start_s = t_s
+                self._hold_pose = self._output
+            self._output = self._centred_hold(t_s)
             return 0.0, ratio, False
         if self._held:
             self._held = False
@@ -508,6 +528,18 @@ class OperatorTracker:
         live = self._live if self._live is not None else self.robot_initial_poses
         self._output = blend_poses(self._blend_from, live, ratio)
         return remaining_s, ratio, True
+
+    def _centred_hold(self, t_s: float) -> Vec:
+        """The held targets, the COM moved towards the held feet's middle (module docstring)."""
+        c = self.config
+        late_s = t_s - self._hold_start_s - c.hold_centre_after_s
+        if late_s <= 0.0:
+            return self._hold_pose
+        u = 1.0 if c.hold_centre_s <= 0.0 else _smoothstep(late_s / c.hold_centre_s)
+        out = self._hold_pose.copy()
+        middle = 0.5 * (out[LEFT_FOOT, :2] + out[RIGHT_FOOT, :2])
+        out[WAIST, :2] += u * (middle - out[WAIST, :2])
+        return out
 
     def _targets(self, live_intent: bool) -> WholeBodyTargets:
         rows = self._output

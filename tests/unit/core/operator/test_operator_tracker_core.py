@@ -251,6 +251,36 @@ def test_dropout_of_half_a_second_holds_then_resumes_smoothly():
     assert stalled[-1].dropout and not stalled[-1].accepted
 
 
+def test_a_long_dropout_centres_the_held_com_between_the_held_feet():
+    # A lost link while the operator stood on its left foot, COM over it, the right lifted.
+    tracker = _tracker(countdown_s=0.0, blend_s=0.3)
+    over_left = {WAIST: [0.0, 0.1, 0.0], RIGHT_FOOT: [0.05, 0.0, 0.05]}
+
+    def on_left(t: float) -> OperatorSample:  # calibrated standing, then over the left foot
+        return _sample(t, over_left, forces=(686, 0)) if t > 0.05 else _sample(t)
+
+    outs = _run(tracker, 0.0, 1.0, on_left)
+    before = _rows(outs[-1])
+    gap = _run(tracker, 1.0, 3.5, lambda t: None)
+    rows = np.array([_rows(o) for o in gap])
+    # The first 0.5 s of the dropout are held exactly (a tracker glitch is not a lost link).
+    early = slice(0, round((0.1 + 0.5) / DT_S) - 1)
+    assert np.array_equal(rows[early], np.broadcast_to(before, rows[early].shape))
+    # Then only the COM moves, smoothly, to the middle of the held feet, and stays there.
+    others = [i for i in range(len(FIELDS)) if i != WAIST]
+    assert np.array_equal(rows[:, others], np.broadcast_to(before[others], rows[:, others].shape))
+    middle = 0.5 * (before[LEFT_FOOT, :2] + before[RIGHT_FOOT, :2])
+    assert np.abs(before[WAIST, :2] - middle).max() > 0.05  # it had somewhere to go
+    np.testing.assert_allclose(rows[-1, WAIST, :2], middle, atol=1e-12)
+    assert rows[-1, WAIST, 2] == before[WAIST, 2]  # height kept
+    assert _max_step_m(gap) < 0.2 * DT_S  # < 0.2 m/s (smoothstep over 1 s)
+    assert gap[-1].targets.right_contact_intent == ContactIntent.LANDED
+    # Input back: following resumes blended from the centred hold.
+    back = _run(tracker, 3.5, 4.0, on_left)
+    assert _max_step_m([gap[-1], *back]) < 0.8 * DT_S
+    np.testing.assert_allclose(_rows(back[-1]), before, atol=1e-9)
+
+
 def test_a_tracker_teleporting_1m_is_rejected_and_held():
     tracker = _tracker(countdown_s=0.0, blend_s=0.3)
     outs = _run(tracker, 0.0, 0.5, _walking)
