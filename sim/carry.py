@@ -49,7 +49,7 @@ import pybullet
 
 from sim.motions import MotionConfig, make_motion
 from sim.scenarios import CONTROL_PERIOD_S, SlaveLoop
-from sim.world import NS_PER_S, WorldConfig
+from sim.world import NS_PER_S, HumanoidWorld, WorldConfig
 from tablis_teleop.core.kinematics.dual_arm import DualArmCoupler, transform
 from tablis_teleop.core.kinematics.whole_body_ik import FrameTarget, IkTargets
 
@@ -74,7 +74,10 @@ class CarryConfig:
     motion_frequency_hz: float = 0.4
     delay_min_s: float = 0.05
     delay_max_s: float = 0.3
-    delay_drift_hz: tuple[float, float] = (0.05, 0.3)  # range of each delay's drift frequencies
+    delay_drift_hz: tuple[float, float] = (
+        0.05,
+        0.3,
+    )  # range of each delay's drift frequencies
     noise_m: float = 0.001
     seed: int = 0
     object_name: str = "pallet"
@@ -180,9 +183,12 @@ class _Operator:
         )
 
 
-def _grasp(loop: SlaveLoop, object_name: str, max_force_n: float) -> list[int]:
-    """Place the object between the hands and tie each hand link to it (fixed constraints)."""
-    world = loop.world
+def grasp_between_hands(world: HumanoidWorld, object_name: str, max_force_n: float) -> list[int]:
+    """Place the object between the hands and tie each hand link to it (fixed constraints).
+
+    Shared by :func:`run_carry` and the ``humanoid_sim`` node (``grasp_object``). Returns
+    the (left, right) constraint ids, for :func:`grasp_forces_n`.
+    """
     pb = world._pb
     body = world.object_ids[object_name]
     hands = [world._frame_links["left_hand"], world._frame_links["right_hand"]]
@@ -208,6 +214,17 @@ def _grasp(loop: SlaveLoop, object_name: str, max_force_n: float) -> list[int]:
     return constraints
 
 
+def grasp_forces_n(world: HumanoidWorld, constraints: list[int]) -> tuple[np.ndarray, np.ndarray]:
+    """(left, right) force (N, world axes) each grasp constraint applies to its hand.
+
+    ``getConstraintState`` gives the force on the constraint's parent (the hand):
+    the push of the object on the hand, what an ideal wrist F/T sensor reads (the
+    hand pushes the object with the opposite force).
+    """
+    left, right = (np.asarray(world._pb.getConstraintState(cid)[:3]) for cid in constraints)
+    return left, right
+
+
 def run_carry(config: CarryConfig) -> CarryResult:
     """Stand ``settle_s``, grasp, carry ``carry_s`` under the disturbed targets (see module)."""
     loop = SlaveLoop(config.world)  # fresh: the grasp constraints outlive a reset
@@ -221,7 +238,7 @@ def run_carry(config: CarryConfig) -> CarryResult:
 
     while world.t_s < config.settle_s:
         loop.cycle(motion)
-    constraints = _grasp(loop, config.object_name, config.grasp_max_force_n)
+    constraints = grasp_between_hands(world, config.object_name, config.grasp_max_force_n)
     pb = world._pb
     body = world.object_ids[config.object_name]
     t, internal, internal_vector, load, touching = [], [], [], [], []
@@ -232,9 +249,8 @@ def run_carry(config: CarryConfig) -> CarryResult:
         frames = world.frame_poses()
         p_l, p_r = frames["left_hand"].position_m, frames["right_hand"].position_m
         axis = p_r - p_l
-        # getConstraintState: the force the constraint applies to its parent (the hand);
-        # the hand pushes the object with the opposite force.
-        f_l, f_r = (-np.asarray(pb.getConstraintState(cid)[:3]) for cid in constraints)
+        # The hands push the object with the opposite of the object's push on them.
+        f_l, f_r = (-f for f in grasp_forces_n(world, constraints))
         u = axis / float(np.linalg.norm(axis))
         t.append(world.t_s)
         internal.append(0.5 * float((f_r - f_l) @ u))
@@ -252,4 +268,11 @@ def run_carry(config: CarryConfig) -> CarryResult:
     )  # fmt: skip
 
 
-__all__ = ["MODES", "CarryConfig", "CarryResult", "run_carry"]
+__all__ = [
+    "MODES",
+    "CarryConfig",
+    "CarryResult",
+    "grasp_between_hands",
+    "grasp_forces_n",
+    "run_carry",
+]

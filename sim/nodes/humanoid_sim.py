@@ -26,7 +26,20 @@ counted as ``overruns``.
 Parameters: the world (:class:`sim.world.WorldConfig`: robot, scene,
 scene_parameters, physics_dt_s, solver_iterations, sole_collision, pd.*,
 contact thresholds, fall thresholds) plus mode, control_period_s,
-command_timeout_s, ground_truth_period_s, limb_wrenches_decimation.
+command_timeout_s, ground_truth_period_s, limb_wrenches_decimation,
+grasp_object, grasp_at_s, grasp_max_force_n.
+
+Grasp (``grasp_object``, a scene object; '' = none): at sim time
+``grasp_at_s`` the object is placed between the hands and tied to each
+hand link by a fixed constraint (:func:`sim.carry.grasp_between_hands`, the
+rigid two-handed grip of the one-process carry experiment; no finger model).
+From then on each grasp's constraint force is added to that hand's wrench in
+/slave/sensors and /slave/limb_wrenches (force, and its moment about the hand
+frame from the link's centre of mass where PyBullet applies it; the constraint's own
+torque is not added), so the hand wrenches read the load as a wrist F/T
+sensor would: the teleop_mode carrying guard, the master's force feedback and
+``teleop analyze``'s internal force see the carried object. The grasp
+is logged and reported in the summary line.
 
 Bad input: joint commands with unknown joint names, wrong sizes or
 non-finite values are rejected (counted in ``SlaveSensors.rejected_commands``,
@@ -39,16 +52,19 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, fields, replace
 
+import numpy as np
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 from tablis_interfaces.msg import LimbWrenches, SlaveGroundTruth, SlaveSensors, WholeBodyCommand
 
+from sim.carry import grasp_between_hands, grasp_forces_n
 from sim.world import HumanoidWorld, WorldConfig
 from tablis_teleop.conversions import append_stage, from_msg, time_from_ns, to_msg
 from tablis_teleop.core.config import param
-from tablis_teleop.core.errors import InputRejected
+from tablis_teleop.core.errors import ConfigError, InputRejected
+from tablis_teleop.core.types import LimbWrench
 from tablis_teleop.nodes.base import STREAM_QOS, RejectionCounter, run_node, wall_ns
 from tablis_teleop.nodes.params import declare_params
 
@@ -82,6 +98,10 @@ class HumanoidSimConfig(WorldConfig):
     limb_wrenches_decimation: int = param(
         1, "publish /slave/limb_wrenches every N-th sensor sample", lo=1, hi=10000
     )
+    grasp_object: str = param("", "scene object grasped with both hands at grasp_at_s ('' = none)")
+    grasp_at_s: float = param(0.0, "sim time of the grasp (s)", lo=0.0, hi=1e6)
+    grasp_max_force_n: float = param(5000.0, "force limit of each grasp constraint (N)",
+                                     lo=1.0, hi=1e6)  # fmt: skip
 
     def world(self) -> WorldConfig:
         """The :class:`WorldConfig` part."""
@@ -109,6 +129,11 @@ class HumanoidSimNode(Node):
         self._applied_received_ns = 0
         self._last_gt_ns = -(10**18)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        if c.grasp_object and c.grasp_object not in self.world.object_ids:
+            known = ", ".join(self.world.object_ids) or "none"
+            raise ConfigError("humanoid_sim parameters", "grasp_object", c.grasp_object,
+                              f"not an object of scene {c.scene!r} (objects: {known})")  # fmt: skip
+        self._grasp: list[int] = []  # the two grasp constraints once grasped
         self._sensors_pub = self.create_publisher(SlaveSensors, SENSORS_TOPIC, STREAM_QOS)
         self._truth_pub = self.create_publisher(SlaveGroundTruth, GROUND_TRUTH_TOPIC, STREAM_QOS)
         self._wrenches_pub = self.create_publisher(LimbWrenches, LIMB_WRENCHES_TOPIC, STREAM_QOS)
@@ -143,6 +168,7 @@ class HumanoidSimNode(Node):
             f"sim {self.world.t_s:.2f} s in {wall:.1f} s wall (RTF {self.world.t_s / wall:.2f}), "
             f"{self.steps} steps, {self.timeouts} timeouts, {self.overruns} overruns, "
             f"{self.rejections.count} rejected commands, fallen: {fallen}"
+            + (f", grasped {self.config.grasp_object}" if self._grasp else "")
         )
 
     def _log_status(self) -> None:
@@ -208,18 +234,48 @@ class HumanoidSimNode(Node):
         self._next_tick += self.config.control_period_s
         self.world.step(self.substeps)
         self.steps += 1
+        self._maybe_grasp()
         self._publish()
 
     def _advance(self) -> None:
         self.world.step(self.substeps)
         self.steps += 1
+        self._maybe_grasp()
         self._publish()
+
+    # ------------------------------------------------------------------ grasp
+
+    def _maybe_grasp(self) -> None:
+        c = self.config
+        if c.grasp_object and not self._grasp and self.world.t_s >= c.grasp_at_s:
+            self._grasp = grasp_between_hands(self.world, c.grasp_object, c.grasp_max_force_n)
+            self.get_logger().info(f"grasped {c.grasp_object} at t = {self.world.t_s:.3f} s")
+
+    def _with_grasp_wrenches(self, sensors):
+        """``sensors`` with the grasp constraint forces added to the hand wrenches."""
+        forces = grasp_forces_n(self.world, self._grasp)
+        links = [self.world._frame_links["left_hand"], self.world._frame_links["right_hand"]]
+        pb = self.world._pb
+        states = pb.getLinkStates(self.world.robot_id, links, computeForwardKinematics=True)
+        hands = {}
+        for limb, force, state in zip(("left_hand", "right_hand"), forces, states, strict=True):
+            w = getattr(sensors, limb)
+            # The constraint acts at the link's COM (state[0]); the hand frame is state[4].
+            rotation = np.asarray(pb.getMatrixFromQuaternion(state[5])).reshape(3, 3)
+            moment = np.cross(np.asarray(state[0]) - np.asarray(state[4]), force)
+            f_world, t_world = w.force_world_n + force, w.torque_world_nm + moment
+            contact = bool(np.linalg.norm(f_world) > self.world.config.hand_contact_threshold_n)
+            hands[limb] = LimbWrench(rotation.T @ f_world, rotation.T @ t_world, f_world, t_world,
+                                     contact)  # fmt: skip
+        return replace(sensors, **hands)
 
     def _publish(self) -> None:
         stamp_ns = self._stamp_ns()
         if self._clock_pub is not None:
             self._clock_pub.publish(ClockMsg(clock=time_from_ns(stamp_ns)))
         sensors = self.world.sensors()
+        if self._grasp:
+            sensors = self._with_grasp_wrenches(sensors)
         trace = append_stage(
             self._applied_trace, self.get_name(), self._applied_received_ns, wall_ns(), stamp_ns
         )

@@ -319,6 +319,104 @@ class ReachIntent(Intent):
         return LimbTargets(position, _level(), ff, (True, True))
 
 
+class PressIntent(Intent):
+    """Both grips down by ``depth_m`` (minimum jerk), held, and back up (thesis Fig 5.10-5.11).
+
+    Through the bilateral graph the slave's hands follow the grips down onto
+    the blocks of the ``contact_blocks`` scene; the hold is where the
+    fed-back contact force shows whether the loop rings. The feet stay on the
+    virtual floor with ``foot_load_n`` each, so the slave keeps double support.
+    """
+
+    name = "press"
+
+    def __init__(
+        self,
+        home: HomePose,
+        depth_m: float = 0.12,
+        move_s: float = 0.6,
+        hold_s: float = 3.0,
+        rest_s: float = 0.5,
+        foot_load_n: float = 150.0,
+    ) -> None:
+        self.home = home
+        self.depth_m = depth_m
+        self.move_s = move_s
+        self.hold_s = hold_s
+        self.rest_s = rest_s
+        self.foot_load_n = foot_load_n
+        self.duration_s = rest_s + 2 * move_s + hold_s + rest_s
+
+    def targets(self, t_s: float) -> LimbTargets:
+        """Targets at ``t_s``: the grips go down, stay, come back; the feet rest."""
+        t = t_s - self.rest_s
+        down = min_jerk(t / self.move_s) - min_jerk((t - self.move_s - self.hold_s) / self.move_s)
+        position = self.home.position_m.copy()
+        position[LEFT_HAND, 2] -= self.depth_m * down
+        position[RIGHT_HAND, 2] -= self.depth_m * down
+        ff = np.zeros((len(LIMBS), 6))
+        ff[LEFT_FOOT, 2] = ff[RIGHT_FOOT, 2] = -self.foot_load_n
+        return LimbTargets(position, _level(), ff, (True, True))
+
+
+class CarryIntent(Intent):
+    """Dual-arm carry (thesis 6.4): reach both grips, hold, lift, then walk forward carrying.
+
+    Both grips move by the same offsets (minimum jerk) and keep their level
+    rotation, so their relative pose never changes: ``reach_offset_m`` over
+    ``move_s`` (down onto the object's handles; a reach forward of 5 cm let the
+    slave, its 7 kg load held further out, lean forward onto the table within
+    3 s through the graph), ``hold_s`` still (the slave grasps it
+    then: ``humanoid_sim``'s ``grasp_at_s``), ``lift_m`` up over ``move_s``,
+    ``settle_s`` still holding it up, and from ``walk_start_s`` (intent time)
+    on the feet walk forward exactly as
+    :class:`WalkIntent`'s (``steps``, ``step_length_m``, ``period_s``) while
+    the grips stay lifted. :meth:`walked_distance_m` is the walk's.
+    """
+
+    name = "carry"
+
+    def __init__(
+        self,
+        home: HomePose,
+        reach_offset_m: tuple[float, float, float] = (0.0, 0.0, -0.02),
+        lift_m: float = 0.05,
+        move_s: float = 1.0,
+        hold_s: float = 1.5,
+        settle_s: float = 5.0,
+        steps: int = 10,
+        step_length_m: float = 0.1,
+        period_s: float = 3.2,
+        foot_load_n: float = 150.0,
+    ) -> None:
+        self.home = home
+        self.reach_offset_m = np.asarray(reach_offset_m, dtype=np.float64)
+        self.lift_m = lift_m
+        self.move_s = move_s
+        self.hold_s = hold_s
+        self.walk_start_s = 2 * move_s + hold_s + settle_s
+        self.walk = WalkIntent(home, steps=steps, step_length_m=step_length_m, period_s=period_s,
+                               foot_load_n=foot_load_n, start_s=self.walk_start_s)  # fmt: skip
+        self.duration_s = self.walk.duration_s
+
+    def hands_offset_m(self, t_s: float) -> Vec:
+        """Offset of both grips from home at ``t_s`` (m)."""
+        reach = min_jerk(t_s / self.move_s)
+        lift = min_jerk((t_s - self.move_s - self.hold_s) / self.move_s)
+        return self.reach_offset_m * reach + np.array([0.0, 0.0, self.lift_m * lift])
+
+    def targets(self, t_s: float) -> LimbTargets:
+        """The walk's feet; both grips at home plus :meth:`hands_offset_m`."""
+        out = self.walk.targets(t_s)
+        position = out.position_m.copy()
+        position[[LEFT_HAND, RIGHT_HAND]] += self.hands_offset_m(t_s)
+        return LimbTargets(position, out.rotation, out.feedforward_wrench, out.stance)
+
+    def walked_distance_m(self, t_s: float) -> float:
+        """Distance the operator means to have walked by ``t_s`` (m)."""
+        return self.walk.walked_distance_m(t_s)
+
+
 class OperatorScenarioIntent(Intent):
     """A motion of the operator scenario library (core/operator/scenarios.py) on TABLIS.
 
@@ -377,7 +475,8 @@ class OperatorScenarioIntent(Intent):
         return LimbTargets(position, rotation, ff, (stance[0], stance[1]))
 
 
-INTENTS = ("stand", "walk_in_place", "walk_forward", "shake_leg", "reach", "scenario")
+INTENTS = ("stand", "walk_in_place", "walk_forward", "shake_leg", "reach", "scenario", "press",
+           "carry")  # fmt: skip
 
 
 def make_intent(name: str, home: HomePose, **kwargs: object) -> Intent:
@@ -392,6 +491,10 @@ def make_intent(name: str, home: HomePose, **kwargs: object) -> Intent:
         return ShakeLegIntent(home, **kwargs)  # type: ignore[arg-type]
     if name == "reach":
         return ReachIntent(home, **kwargs)  # type: ignore[arg-type]
+    if name == "press":
+        return PressIntent(home, **kwargs)  # type: ignore[arg-type]
+    if name == "carry":
+        return CarryIntent(home, **kwargs)  # type: ignore[arg-type]
     if name == "scenario" or name.startswith("scenario:"):
         from tablis_teleop.core.operator.scenarios import make_scenario
 

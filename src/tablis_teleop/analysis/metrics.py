@@ -262,6 +262,45 @@ def band_energy(t_s: np.ndarray, x: np.ndarray, band_hz=RESONANCE_BAND_HZ) -> di
             "fraction": band / total if total > 0 else 0.0}  # fmt: skip
 
 
+def decay_time_s(t_s: np.ndarray, x: np.ndarray, band_hz=RESONANCE_BAND_HZ,
+                 fraction: float = 0.2) -> float:  # fmt: skip
+    """How long the mid-band oscillation of ``x`` (N, or (N, k)) takes to die out (s).
+
+    ``x`` is resampled on its median period and band-passed (2nd-order
+    Butterworth, zero phase) to ``band_hz``; its envelope is the magnitude of
+    the analytic signal (summed over channels). The decay time runs from the
+    envelope's peak to the first instant after which it stays below
+    ``fraction`` of that peak; ``inf`` when it is still above at the end (a
+    ring that does not decay within the window). Why not a fitted time
+    constant: a limit cycle has none, and this reads the same for both.
+    Raises ValueError when the rate cannot resolve the band or ``x`` is too short.
+    """
+    t_s, x = np.asarray(t_s, float), np.asarray(x, float).reshape(len(t_s), -1)
+    ok = np.isfinite(x).all(axis=1)
+    t_s, x = t_s[ok], x[ok]
+    if len(t_s) < 16:
+        raise ValueError(f"{len(t_s)} finite samples (16 needed)")
+    dt = float(np.median(np.diff(t_s)))
+    if dt <= 0 or 0.5 / dt <= band_hz[1]:
+        raise ValueError(f"sample rate {1 / dt if dt > 0 else 0:.0f} Hz cannot resolve "
+                         f"{band_hz[1]} Hz")  # fmt: skip
+    if t_s[-1] - t_s[0] < 2.0 / band_hz[0]:
+        raise ValueError(f"shorter than {2.0 / band_hz[0]} s")
+    grid = np.arange(t_s[0], t_s[-1], dt)
+    y = resample(t_s, x, grid).reshape(len(grid), -1)
+    sos = signal.butter(2, band_hz, btype="bandpass", fs=1.0 / dt, output="sos")
+    y = signal.sosfiltfilt(sos, y - y.mean(axis=0), axis=0)
+    envelope = np.sqrt((np.abs(signal.hilbert(y, axis=0)) ** 2).sum(axis=1))
+    peak = int(np.argmax(envelope))
+    if envelope[peak] <= 0.0:
+        return 0.0
+    above = np.flatnonzero(envelope[peak:] >= fraction * envelope[peak])
+    last = peak + int(above[-1])
+    if last >= len(grid) - 1:
+        return float("inf")
+    return float(grid[last + 1] - grid[peak])
+
+
 def feedback_energy_metrics(rec: Recording) -> dict[str, Any]:
     """Mid-band energy of the fed-back force per limb: shaped (HapticState) and raw (slave)."""
     sources = {"shaped": ("/master/haptic_state", "{}_f_slave_n"),

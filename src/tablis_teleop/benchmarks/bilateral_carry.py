@@ -1,0 +1,401 @@
+"""Benchmark: dual-arm carry of the 7 kg pallet through the bilateral graph (thesis 6.4, issue 8).
+
+    ./bringup_scripts/teleop bench bilateral_carry [--distance-m 0.3] [--modes plain task]
+        [--graph bilateral_local|bilateral_two_host] [--link interference] [--out DIR]
+    ./bringup_scripts/teleop bench bilateral_carry set-mode --at-s 5.2 [--mode DUAL_ARM]
+
+The graph's humanoid sim runs the ``table_carry`` scene and grasps the pallet
+at ``GRASP_AT_S`` (``humanoid_sim`` ``grasp_object``: fixed constraints
+between the hands and the pallet, as :mod:`sim.carry`); the virtual
+operator on the master runs the ``carry`` intent
+(:class:`sim.tablis.intents.CarryIntent`: reach, hold, lift, then walk
+forward with the graph's gait, 0.1 m per 1.6 s step). ``plain`` leaves the
+mode alone (plain bilateral control: each slave hand follows its own master
+grip); ``task`` asks ``/teleop/set_mode`` for DUAL_ARM at ``MODE_AT_S``
+through the ``set-mode`` command below (a scheduled service call from a
+separate process: the mode goes through teleop_mode's rules and
+/teleop/mode, as an operator's button would), so the IK keeps the hands'
+relative pose and the master couples the grips. Each run is recorded and
+read back (:func:`carry_metrics`): fall, drop (the hands' summed load, 0.1 s
+averaged, below half the pallet's weight after the lift), hand internal force along the
+hand-to-hand axis (definition and 0.1 s averaging of :mod:`sim.carry`:
+mean, std, peak, growth = std of the last third / first third), the lift
+and the distance the slave's feet walked while carrying, from the grasp to
+the end.
+
+Known limit: in ``table_carry`` the table's front edge is 0.6 m ahead and
+the grasped pallet reaches about as far, so the forward walk drives it into
+the table (measured: 0.3 m asked, 0.02 m walked, the hands' load lost,
+internal-force growth 47): a walking carry needs a scene with room ahead
+(or a step back first), not done yet.
+
+``bilateral_two_host`` needs root (network namespaces); ``set-mode`` then
+runs inside the slave host's namespace. The distance is walked at the
+graph's pace (0.1 m per 1.6 s step), so 3 m is ~50 s of sim time: tens of
+minutes of wall time on an idle 2-core machine, hours on a loaded one.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tablis_teleop.orchestrator.graph import REPO_ROOT
+
+GRAVITY_MPS2 = 9.81
+PALLET_KG = 7.0
+#: Sim times (s) of the timeline: countdown 1.5 s, the carry intent from 3 s
+#: (reach 1 s, hold 1.5 s, lift 1 s, settle 5 s, then walk); the slave's hands
+#: arrive at the reach ~0.5 s after the master's, the grasp is in the hold.
+COUNTDOWN_S = 1.5
+INTENT_START_S = 3.0
+GRASP_AT_S = 5.0
+MODE_AT_S = 5.2
+#: Slave hands behind the master's intent: 1.3-1.5 s measured here under load (lockstep
+#: command timeouts), plus margin; the carry is measured from this after the lift.
+TRACKING_LAG_S = 2.0
+SETTLE_S = 5.0  # CarryIntent.settle_s: held up this long before the walk
+#: The intent's walk (CarryIntent.walk_start_s with the defaults) on the master's
+#: clock, which starts ~1.5 s after the slave's (see operator_lift_s): the walk
+#: starts at ~11 s of slave time.
+WALK_START_S = INTENT_START_S + 8.5
+STEP_LENGTH_M = 0.1
+GAIT_PERIOD_S = 3.2
+MODES = ("plain", "task")
+TELEOP = REPO_ROOT / "bringup_scripts" / "teleop"
+
+
+def carry_sets(walk_steps: int = 1) -> list[str]:
+    """``--set`` overrides of the carry run on bilateral_local / bilateral_two_host."""
+    sets = [
+        "humanoid_sim.scene=table_carry", "humanoid_sim.grasp_object=pallet",
+        f"humanoid_sim.grasp_at_s={GRASP_AT_S}",
+        f"operator_tracker.tracker.countdown_s={COUNTDOWN_S}",
+        "tablis_sim.intent=carry", "tablis_sim.intent_repeat=false",
+        f"tablis_sim.intent_start_s={INTENT_START_S}", f"tablis_sim.walk_steps={walk_steps}",
+        f"tablis_sim.step_length_m={STEP_LENGTH_M}", f"tablis_sim.gait_period_s={GAIT_PERIOD_S}",
+    ]  # fmt: skip
+    return [a for s in sets for a in ("--set", s)]
+
+
+def steps_for(distance_m: float) -> int:
+    """Walk steps of the carry intent to walk ``distance_m`` (at least one)."""
+    return max(1, math.ceil(distance_m / STEP_LENGTH_M))
+
+
+def duration_for(distance_m: float) -> float:
+    """Sim time (s) of a run walking ``distance_m`` (0: lift and hold, end before the walk)."""
+    if distance_m <= 0.0:
+        return WALK_START_S  # (+ ~1.5 s to readiness): about when the slave's walk starts
+    return WALK_START_S + 0.5 * steps_for(distance_m) * GAIT_PERIOD_S + 2.0
+
+
+# ---------------------------------------------------------------------- set-mode
+
+
+def set_mode_at(at_s: float, mode: str, enable: bool, timeout_s: float,
+                clock_topic: str = "/clock") -> int:  # fmt: skip
+    """Wait for the slave clock >= ``at_s``, call /teleop/set_mode; print the answer; 0 iff ok."""
+    import rclpy
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from rosgraph_msgs.msg import Clock
+    from tablis_interfaces.srv import SetTeleopMode
+
+    rclpy.init()
+    node = rclpy.create_node("carry_mode_request")
+    now = {"t_s": -1.0}
+
+    def on_clock(msg: Clock) -> None:
+        now["t_s"] = msg.clock.sec + msg.clock.nanosec * 1e-9
+
+    qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                     reliability=ReliabilityPolicy.BEST_EFFORT)  # fmt: skip
+    node.create_subscription(Clock, clock_topic, on_clock, qos)
+    client = node.create_client(SetTeleopMode, "/teleop/set_mode")
+    deadline = time.monotonic() + timeout_s
+    try:
+        while now["t_s"] < at_s and time.monotonic() < deadline:
+            rclpy.spin_once(node, timeout_sec=0.05)
+        if now["t_s"] < at_s or not client.wait_for_service(timeout_sec=10.0):
+            print(f"set-mode: no {clock_topic} >= {at_s} s or no service within {timeout_s} s",
+                  flush=True)  # fmt: skip
+            return 1
+        sent_s = now["t_s"]
+        request = SetTeleopMode.Request(mode=getattr(SetTeleopMode.Request, mode), enable=enable)
+        future = client.call_async(request)
+        rclpy.spin_until_future_complete(node, future, timeout_sec=30.0)
+        answer = future.result()
+        if answer is None:
+            print(f"set-mode: {mode} sent at sim {sent_s:.3f} s: no answer", flush=True)
+            return 1
+        print(f"set-mode: {mode}={enable} sent at sim {sent_s:.3f} s: accepted={answer.accepted} "
+              f"dual_arm={answer.dual_arm} reason={answer.reason!r}", flush=True)  # fmt: skip
+        return 0 if answer.accepted else 1
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+# ---------------------------------------------------------------------- analysis
+
+
+def operator_lift_s(bag: Path) -> tuple[float, float] | None:
+    """(start, end) sim time of the virtual operator's lift (its intended left-grip height).
+
+    The master's intent clock starts when tablis_sim first hears the slave clock
+    (~1.5 s of slave time here, depending on start-up), so the lift is found in the
+    recorded /master/virtual_operator instead of assumed: after the reach's lowest
+    point, from the first rise of more than 2 mm above it to within 1 mm of the top.
+    """
+    from tablis_teleop.analysis.bags import read_topics
+
+    rows = [(m.header.stamp.sec + m.header.stamp.nanosec * 1e-9, m.intent_pose[0].position.z)
+            for _h, _t, _l, m in read_topics(bag, ("/master/virtual_operator",))]  # fmt: skip
+    if len(rows) < 10:
+        return None
+    t, z = np.asarray(sorted(rows)).T
+    bottom = int(np.argmin(z))  # the end of the reach down (the hold)
+    t, z = t[bottom:], z[bottom:]
+    top = float(np.max(z))
+    if top - z[0] < 0.01:
+        return None
+    return float(t[np.argmax(z > z[0] + 0.002)]), float(t[np.argmax(z > top - 0.001)])
+
+
+def mode_series(bag: Path) -> list[tuple[float, bool]]:
+    """(stamp s, dual_arm) of every recorded /teleop/mode message."""
+    from tablis_teleop.analysis.bags import read_topics
+
+    out = []
+    for _host, _topic, _t, msg in read_topics(bag, ("/teleop/mode",)):
+        out.append((msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9, bool(msg.dual_arm)))
+    return out
+
+
+def carry_metrics(
+    bag: Path, grasp_at_s: float = GRASP_AT_S, mass_kg: float = PALLET_KG,
+    until_walk: bool = False,
+) -> dict[str, Any]:  # fmt: skip
+    """What :func:`main` prints, from a recorded carry run (see module docstring).
+
+    Internal force and hand load from the /slave/sensors hand wrenches (which
+    include the grasp constraint forces), resampled on the 2 ms control grid
+    from ``TRACKING_LAG_S`` after the operator's lift (:func:`operator_lift_s`)
+    to the end of the recording (``until_walk``: to the start of the intent's
+    walk on the master, ``SETTLE_S`` after the lift); hand
+    positions from the slave's FK. Fall, distance and mode are over the whole
+    recording. Times are sim times (lockstep stamps).
+    """
+    from sim.carry import LOWPASS_S, CarryResult
+    from tablis_teleop.analysis.metrics import attach_motion, falls_metrics
+    from tablis_teleop.analysis.recording import load_recording
+    from tablis_teleop.analysis.signals import resample
+    from tablis_teleop.core.kinematics.robot_model import load_robot
+
+    lift = operator_lift_s(bag)
+    if lift is None:
+        raise ValueError(f"{bag}: no lift of the virtual operator in /master/virtual_operator")
+    lift_end_s = lift[1] + TRACKING_LAG_S
+    end_s = lift[1] + SETTLE_S if until_walk else None  # the slave walks later still
+    rec = load_recording(bag)
+    attach_motion(rec, load_robot("talos"))
+    if rec.motion is None:
+        raise ValueError(f"{bag}: no slave FK ({rec.motion_reason})")
+    falls = falls_metrics(rec)
+    t0 = rec.t0_s
+    ts = rec.col("/slave/sensors", "t_s") + t0
+    tm = rec.motion.t_s + t0
+    frames = rec.motion.frames_m
+    last_s = float(min(ts[-1], tm[-1]))
+    grid = np.arange(lift_end_s, min(end_s or last_s, last_s), 0.002)
+    if len(grid) < 300:
+        raise ValueError(
+            f"{bag}: the run ends at {last_s:.2f} s, before the carry (> {lift_end_s} s)"
+        )
+    p_l, p_r = resample(tm, frames["left_hand"], grid), resample(tm, frames["right_hand"], grid)
+    # Sensors read the object's push on each hand; the hands push the object with minus that.
+    f_l = -resample(ts, rec.col("/slave/sensors", "left_hand_force_n"), grid)
+    f_r = -resample(ts, rec.col("/slave/sensors", "right_hand_force_n"), grid)
+    u = (p_r - p_l) / np.linalg.norm(p_r - p_l, axis=1, keepdims=True)
+    vector = 0.5 * (f_r - f_l)
+    load = f_l[:, 2] + f_r[:, 2]
+    weight = mass_kg * GRAVITY_MPS2
+    window = max(1, round(LOWPASS_S / 0.002))  # the solver's per-step chatter averaged out
+    load_lowpass = np.convolve(load, np.ones(window) / window, mode="valid")
+    dropped = bool(np.any(load_lowpass < 0.5 * weight))
+    result = CarryResult(
+        mode="", fallen=bool(falls.get("fallen")), dropped=dropped, t_s=grid,
+        internal_force_n=(vector * u).sum(axis=1), internal_vector_n=vector, hand_load_n=load,
+        touching=np.zeros(len(grid), dtype=bool),
+    )  # fmt: skip
+    lowpassed = result.internal_lowpass_n
+    n = len(lowpassed) // 3
+    thirds = (lowpassed[:n], lowpassed[-n:])
+    mid = lambda x, t: resample(tm, x, np.array([t]))[0]  # noqa: E731
+    hands_z = 0.5 * (frames["left_hand"][:, 2] + frames["right_hand"][:, 2])
+    feet_x = 0.5 * (frames["left_foot"][:, 0] + frames["right_foot"][:, 0])
+    # How far the pelvis moved horizontally from where it was at the grasp (a lean or a walk).
+    tg = rec.col("/slave/ground_truth", "t_s") + t0
+    base_xy = rec.col("/slave/ground_truth", "base_pose")[:, :2]
+    held = (tg >= grasp_at_s) & (tg <= grid[-1])
+    shift = np.linalg.norm(base_xy[held] - resample(tg, base_xy, np.array([grasp_at_s]))[0], axis=1)
+    modes = mode_series(bag)
+    on = [t for t, d in modes if d]
+    return {
+        "fallen": result.fallen, "dropped": dropped, "end_s": last_s,
+        "operator_lift_s": lift, "carry_from_s": lift_end_s,
+        "load_mean_n": float(np.mean(load)), "weight_n": weight,
+        "internal_mean_n": result.internal_mean_n, "internal_std_n": result.internal_std_n,
+        "internal_peak_n": result.internal_peak_n, "growth": result.growth,
+        "std_first_third_n": float(np.std(thirds[0])),
+        "std_last_third_n": float(np.std(thirds[-1])),
+        "lift_m": float(mid(hands_z, lift_end_s) - mid(hands_z, lift[0])),
+        "walked_m": float(mid(feet_x, last_s) - mid(feet_x, grasp_at_s)),
+        "hand_spread_change_m": float(np.ptp(np.linalg.norm(p_r - p_l, axis=1))),
+        "base_shift_m": float(shift.max()) if shift.size else 0.0,
+        "dual_arm_on_s": on[0] if on else None, "dual_arm_at_end": bool(modes and modes[-1][1]),
+    }  # fmt: skip
+
+
+# ---------------------------------------------------------------------- runs
+
+
+def _env(domain_id: int) -> dict[str, str]:
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", NO_COLOR="1")
+    env["ROS_DOMAIN_ID"] = str(domain_id)
+    return env
+
+
+def _slave_netns(run_proc: subprocess.Popen, timeout_s: float) -> str | None:
+    """The slave host's namespace of a two-host ``teleop run`` (None: not up in time).
+
+    The orchestrator names its run ``<pid % 100000>`` (``orchestrator.run``) and the
+    namespaces after it (``netns.netns_name``); ``bringup_scripts/teleop`` execs it.
+    """
+    from tablis_teleop.orchestrator.netns import list_namespaces, netns_name
+
+    name = netns_name(str(run_proc.pid % 100000), "slave")
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline and run_proc.poll() is None:
+        if name in list_namespaces():
+            return name
+        time.sleep(1.0)
+    return None
+
+
+def run_carry_graph(mode: str, graph: str, out: Path, distance_m: float, link: str | None,
+                    domain_id: int, timeout_s: float = 7200.0) -> dict[str, Any]:  # fmt: skip
+    """One recorded carry run of ``mode`` (plain / task): :func:`carry_metrics` plus run info."""
+    bag = out / f"bag-{graph}-{mode}"
+    duration = duration_for(distance_m)
+    cmd = [str(TELEOP), "run", "--graph", graph, "--duration", f"{duration:g}", "--record",
+           str(bag), "--domain-id", str(domain_id), "--readiness-timeout", "300",
+           *carry_sets(steps_for(distance_m) if distance_m > 0 else 1)]  # fmt: skip
+    if link:
+        cmd += ["--link", link]
+    wall = time.monotonic()
+    log = (out / f"{graph}-{mode}.log").open("w")
+    run = subprocess.Popen(cmd, env=_env(domain_id), stdout=log, stderr=subprocess.STDOUT,
+                           stdin=subprocess.DEVNULL)  # fmt: skip
+    requester = None
+    if mode == "task":
+        prefix: list[str] = []
+        env = _env(domain_id)
+        clock = "/clock"
+        if graph.endswith("two_host"):
+            clock = "/slave/clock"  # the graph's hosts.slave.clock_topic
+            name = _slave_netns(run, 300.0)
+            prefix = ["ip", "netns", "exec", name] if name else []
+            # As the orchestrator sets its nodes inside the namespaces (run._base_env): the
+            # namespace holds only the emulated link, discovery must reach the slave's nodes.
+            env.update(ROS_AUTOMATIC_DISCOVERY_RANGE="SUBNET", FASTDDS_BUILTIN_TRANSPORTS="UDPv4")
+        requester = subprocess.Popen(
+            [*prefix, str(TELEOP), "bench", "bilateral_carry", "set-mode", "--at-s", str(MODE_AT_S),
+             "--timeout-s", str(timeout_s), "--clock-topic", clock],
+            env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+            stdin=subprocess.DEVNULL,
+        )  # fmt: skip
+    code = run.wait(timeout=timeout_s)
+    log.close()
+    answer = ""
+    if requester is not None:
+        if requester.poll() is None:
+            requester.terminate()
+        answer = (requester.communicate(timeout=30)[0] or "").strip().splitlines()
+        answer = answer[-1] if answer else ""
+    result: dict[str, Any] = {"mode": mode, "exit": code, "wall_s": time.monotonic() - wall,
+                              "set_mode": answer, "bag": str(bag)}  # fmt: skip
+    try:
+        result.update(carry_metrics(bag))
+    except (ValueError, OSError) as exc:
+        result["error"] = str(exc)
+    return result
+
+
+def format_row(graph: str, link: str | None, r: dict[str, Any]) -> str:
+    """One table line."""
+    # exit != 0: the orchestrator stopped the run early (e.g. its wall-time limit, 60 s per
+    # sim s, on a loaded machine); the bag up to there is still measured.
+    head = f"{graph:18s} {link or '-':12s} {r['mode']:5s} {r['exit']:4d}"
+    if "error" in r:
+        return f"{head} {r['error']}"
+    on = "-" if r["dual_arm_on_s"] is None else f"{r['dual_arm_on_s']:.2f}"
+    values = (r["load_mean_n"], r["internal_mean_n"], r["internal_std_n"], r["internal_peak_n"],
+              r["growth"], 100 * r["lift_m"], r["walked_m"], r["end_s"], r["wall_s"])  # fmt: skip
+    return (f"{head} {'FALL' if r['fallen'] else 'no':4s} {'DROP' if r['dropped'] else 'no':4s} "
+            f"{on:>7s} " + " ".join(f"{v:7.2f}" for v in values))  # fmt: skip
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the carries and print the table, or (``set-mode``) request a mode at a sim time."""
+    argv = list(argv if argv is not None else sys.argv[1:])
+    if argv[:1] == ["set-mode"]:
+        p = argparse.ArgumentParser(prog="teleop bench bilateral_carry set-mode")
+        p.add_argument("--at-s", type=float, required=True, help="sim time of the request")
+        p.add_argument("--mode", default="DUAL_ARM", help="SetTeleopMode request constant")
+        p.add_argument("--disable", action="store_true", help="switch the option off")
+        p.add_argument("--timeout-s", type=float, default=3600.0, help="wall time to wait")
+        p.add_argument("--clock-topic", default="/clock", help="the slave's clock")
+        a = p.parse_args(argv[1:])
+        return set_mode_at(a.at_s, a.mode, not a.disable, a.timeout_s, a.clock_topic)
+    p = argparse.ArgumentParser(prog="teleop bench bilateral_carry",
+                                description=__doc__.split("\n")[0])  # fmt: skip
+    p.add_argument("--distance-m", type=float, default=0.3, help="walk while carrying (m)")
+    p.add_argument("--modes", nargs="+", default=list(MODES), choices=MODES)
+    p.add_argument("--graph", action="append", dest="graphs",
+                   help="bilateral_local (default) and/or bilateral_two_host (root)")  # fmt: skip
+    p.add_argument("--link", default="interference", help="link profile of bilateral_two_host")
+    p.add_argument("--out", type=Path, help="run directory (default runs/bilateral_carry-<time>)")
+    a = p.parse_args(argv)
+    graphs = a.graphs or ["bilateral_local"]
+    out = a.out or REPO_ROOT / "runs" / time.strftime("bilateral_carry-%Y%m%d-%H%M%S")
+    out.mkdir(parents=True, exist_ok=True)
+    columns = ("dual on", "load N", "mean N", "std N", "peak N", "growth", "lift cm", "walk m",
+               "end s", "wall s")  # fmt: skip
+    header = f"{'graph':18s} {'link':12s} {'mode':5s} exit fall drop " + " ".join(
+        f"{c:>7s}" for c in columns)  # fmt: skip
+    rows = []
+    for k, graph in enumerate(graphs):
+        link = a.link if graph.endswith("two_host") else None
+        for j, mode in enumerate(a.modes):
+            domain = 1 + (os.getpid() + 7 * k + j) % 100
+            r = run_carry_graph(mode, graph, out, a.distance_m, link, domain)
+            rows.append(format_row(graph, link, r))
+            print(rows[-1], f"({r['set_mode']})" if r["set_mode"] else "", flush=True)
+    print(header)
+    print("\n".join(rows))
+    print(f"(internal force ½ (F_R − F_L)·u, > 0 pulls apart, std/peak of its 0.1 s average, from "
+          f"{TRACKING_LAG_S:g} s after the operator's lift to the end; runs in {out})")  # fmt: skip
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

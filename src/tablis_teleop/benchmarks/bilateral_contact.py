@@ -1,0 +1,168 @@
+"""Benchmark: soft vs hard block contact through the bilateral graph, shaped vs flat feedback.
+
+Runs ``bilateral_local`` twice side by side (own DDS domains) on the
+``contact_blocks`` scene with the virtual operator's ``press`` intent: once
+with the [impl] feedback shaping, once flat (all band gains 1). Per run and
+hand (left: soft block, right: hard block), raw slave force and fed-back
+``f_slave``: peak, contact rise rate, mid-band (1-10 Hz) rms and decay time
+(:func:`~tablis_teleop.analysis.metrics.decay_time_s`). ``--bags DIR``
+analyses ``DIR/shaped`` and ``DIR/flat`` from an earlier run instead.
+
+Thesis 5.4, Fig 5.10-5.11. Run: ``teleop bench bilateral_contact [--out DIR | --bags DIR]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tablis_teleop.analysis.metrics import band_energy, decay_time_s
+from tablis_teleop.analysis.recording import load_recording
+
+TELEOP = Path(__file__).resolve().parents[3] / "bringup_scripts" / "teleop"
+# Sim seconds after the graph is ready: the tracker's 1 s countdown and 0.5 s
+# blend, the operator's press from 3.5 s of master time (+0.5 s rest, 0.6 s
+# down, 3 s hold): the grips are back up before the end.
+SIM_S = 8.0
+SETS = (
+    "humanoid_sim.scene=contact_blocks",
+    "tablis_sim.intent=press",
+    "tablis_sim.intent_repeat=false",
+    "tablis_sim.intent_start_s=3.5",
+    "tablis_controller.haptic_every=2",  # HapticState at 500 Hz (sim)
+    "operator_tracker.tracker.countdown_s=1.0",
+    "operator_tracker.tracker.blend_s=0.5",
+)
+FLAT = tuple(
+    f"tablis_controller.controller.slave.shaping.{gain}=1.0"
+    for gain in ("low_gain", "mid_gain", "high_gain")
+)
+RUNS = {"shaped": (), "flat": FLAT}
+HANDS = {"left_hand": "soft", "right_hand": "hard"}
+HOLD_S = 3.2  # analysis window from the contact onset
+RAW, FED = ("/slave/limb_wrenches", "{}_force_n"), ("/master/haptic_state", "{}_f_slave_n")
+
+
+def uniform(rec: Any, source: tuple[str, str], limb: str, dt_s: float = 0.002):
+    """(t, force (N, 3)) of ``source`` resampled on a uniform grid (repeated stamps dropped)."""
+    topic, col = source
+    t, idx = np.unique(rec.col(topic, "t_s"), return_index=True)
+    f = rec.col(topic, col.format(limb))[idx]
+    grid = np.arange(t[0], t[-1], dt_s)
+    return grid, np.stack([np.interp(grid, t, f[:, i]) for i in range(3)], axis=1)
+
+
+def onset_s(rec: Any, limb: str) -> float:
+    """First time the slave's hand feels its block (raw |Fz| above 2 N); ValueError if never."""
+    t, f = uniform(rec, RAW, limb)
+    touching = np.flatnonzero(np.abs(f[:, 2]) > 2.0)
+    if not len(touching):
+        raise ValueError(f"{limb} never touched its block")
+    return float(t[touching[0]])
+
+
+def rise_rate_nps(t: np.ndarray, f: np.ndarray, start_s: float) -> float:
+    """Max slope of the 50 ms moving average of Fz in the 0.3 s after ``start_s`` (N/s).
+
+    The moving average keeps the 25-40 Hz chatter of the slave's hands from
+    passing for the contact's own rise.
+    """
+    k = round(0.05 / (t[1] - t[0]))
+    smooth = np.convolve(f[:, 2], np.ones(k) / k, mode="same")
+    window = (t >= start_s) & (t <= start_s + 0.3)
+    return float(np.gradient(smooth, t)[window].max())
+
+
+def contact_numbers(rec: Any, limb: str) -> dict[str, float]:
+    """Onset, and per raw / fed-back force: peak, rise rate, mid-band rms, decay time."""
+    start = onset_s(rec, limb)
+    out: dict[str, float] = {"onset_s": start}
+    for name, source in (("raw", RAW), ("fed", FED)):
+        t, f = uniform(rec, source, limb)
+        hold = (t >= start) & (t <= start + HOLD_S)
+        out[f"{name}_peak_n"] = float(np.linalg.norm(f[hold], axis=1).max())
+        out[f"{name}_rise_nps"] = rise_rate_nps(t, f, start)
+        out[f"{name}_band_rms_n"] = band_energy(t[hold], f[hold])["band_rms"]
+        out[f"{name}_decay_s"] = decay_time_s(t[hold], f[hold])
+    return out
+
+
+def run_domains(domain_id: int) -> tuple[int, int]:
+    """DDS domains of the shaped and the flat run: ours, and 101 (ROS allows 0..101)."""
+    return domain_id, 101 if domain_id != 101 else 100
+
+
+def start_run(out: Path, extra: Sequence[str], domain_id: int, env: dict | None = None):
+    """``teleop run`` of the contact graph recording to ``out`` (a Popen, stdout piped)."""
+    args = [str(TELEOP), "run", "--graph", "bilateral_local", "--duration", str(SIM_S)]
+    args += ["--record", str(out), "--domain-id", str(domain_id), "--readiness-timeout", "300"]
+    for s in (*SETS, *extra):
+        args += ["--set", s]
+    return subprocess.Popen(
+        args, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT, text=True,
+    )  # fmt: skip
+
+
+def table(results: dict[str, dict[str, dict[str, float]]]) -> str:
+    """One row per run and hand."""
+    head = (f"{'run':<7}{'block':<6}{'onset s':>8}  {'peak N':>13}  {'rise N/s':>13}  "
+            f"{'mid rms N':>13}  {'decay s':>13}   (raw / fed back)")  # fmt: skip
+    rows = [head]
+    for run, limbs in results.items():
+        for limb, c in limbs.items():
+            cells = [f"{c[f'raw_{k}']:6.1f}/{c[f'fed_{k}']:<6.1f}" for k in ("peak_n",)]
+            cells += [f"{c[f'raw_{k}']:6.0f}/{c[f'fed_{k}']:<6.0f}" for k in ("rise_nps",)]
+            cells += [f"{c[f'raw_{k}']:6.2f}/{c[f'fed_{k}']:<6.2f}" for k in ("band_rms_n",)]
+            cells += [f"{c[f'raw_{k}']:6.2f}/{c[f'fed_{k}']:<6.2f}" for k in ("decay_s",)]
+            rows.append(f"{run:<7}{HANDS[limb]:<6}{c['onset_s']:8.2f}  " + "  ".join(cells))
+    return "\n".join(rows)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run (or read) both bags and print the table."""
+    parser = argparse.ArgumentParser(
+        prog="teleop bench bilateral_contact", description=__doc__.split("\n\n")[0]
+    )
+    parser.add_argument("--out", help="record the two bags under this new directory")
+    parser.add_argument("--bags", help="analyse DIR/shaped and DIR/flat instead of running")
+    args = parser.parse_args(argv)
+    if args.bags:
+        root = Path(args.bags)
+    else:
+        root = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix="bilateral_contact-"))
+        root.mkdir(parents=True, exist_ok=True)
+        env = {**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+        domain = int(env.get("ROS_DOMAIN_ID", str(1 + os.getpid() % 100)))
+        wall = time.monotonic()
+        procs = {
+            name: start_run(root / name, extra, d, env)
+            for (name, extra), d in zip(RUNS.items(), run_domains(domain), strict=True)
+        }
+        for name, proc in procs.items():
+            stdout, _ = proc.communicate()
+            if proc.returncode != 0:
+                print(f"{name} run failed ({proc.returncode}):\n{stdout[-3000:]}", file=sys.stderr)
+                return 1
+        print(
+            f"two runs of {SIM_S:g} s sim in {time.monotonic() - wall:.0f} s wall; bags in {root}"
+        )
+    results = {
+        name: {limb: contact_numbers(load_recording(root / name), limb) for limb in HANDS}
+        for name in RUNS
+    }
+    print(table(results))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
