@@ -15,6 +15,12 @@ it is pushed off its intent. Target velocities are central differences of
 the intent. Default gains are of human limb endpoint impedance (hands ~1
 kN/m, legs a few kN/m, damping ratio ~0.3-0.7); the back-drivability test
 uses a stiff grip so the motion is imposed like a hand shaking the leg.
+
+The operator walks on the floor it feels: :meth:`VirtualOperator.follow_floor`
+raises each foot's target z (stance and swing) by that foot's virtual-floor
+height, rate-limited (the master's floor jumps when the slave detects a
+step), as a human would rest the foot on the raised floor instead of
+pressing it into it.
 """
 
 from __future__ import annotations
@@ -25,7 +31,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from sim.tablis.intents import Intent, LimbTargets
+from sim.tablis.intents import LEFT_FOOT, RIGHT_FOOT, Intent, LimbTargets
 from sim.tablis.world import EndEffectorState
 from tablis_teleop.core.config import param
 from tablis_teleop.core.haptics.terms import clip_norm
@@ -78,14 +84,30 @@ class VirtualOperator:
         self.position_deviation_m = np.zeros(n)
         self.rotation_deviation_rad = np.zeros(n)
         self.targets: LimbTargets | None = None
+        #: Added to the (left, right) foot target z: the floor the foot feels (m).
+        self.floor_offset_m = np.zeros(2)
+
+    def follow_floor(self, floor_height_m: Vec, max_step_m: float) -> None:
+        """Move the feet's floor offsets toward ``floor_height_m`` by at most ``max_step_m``."""
+        delta = np.asarray(floor_height_m, dtype=np.float64) - self.floor_offset_m
+        self.floor_offset_m = self.floor_offset_m + np.clip(delta, -max_step_m, max_step_m)
+
+    def _targets(self, t_s: float) -> LimbTargets:
+        """The intent's targets with each foot raised by its floor offset."""
+        out = self.intent.targets(t_s)
+        if not self.floor_offset_m.any():
+            return out
+        position = out.position_m.copy()
+        position[[LEFT_FOOT, RIGHT_FOOT], 2] += self.floor_offset_m
+        return LimbTargets(position, out.rotation, out.feedforward_wrench, out.stance)
 
     def wrenches(self, t_s: float, ee: tuple[EndEffectorState, ...]) -> Vec:
         """(4, 6) wrenches the operator applies on grips and pedals at ``t_s`` (world axes)."""
         h = self.config.velocity_step_s
         now, before, after = (
-            self.intent.targets(t_s),
-            self.intent.targets(t_s - h),
-            self.intent.targets(t_s + h),
+            self._targets(t_s),
+            self._targets(t_s - h),
+            self._targets(t_s + h),
         )
         self.targets = now
         out = np.empty((len(LIMBS), 6))

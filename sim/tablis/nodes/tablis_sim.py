@@ -11,6 +11,10 @@ Topics:
                                         feels at each grip/pedal, how far it is pushed off
                                         (every operator_every steps)
     in   /master/joint_torque_command   sensor_msgs/JointState: effort = joint torque (N m)
+    in   /master/state                  MasterState (best effort), from tablis_controller: its
+                                        left/right_floor_height_m, the virtual floor under
+                                        each pedal; the operator's foot targets follow it
+                                        (floor_follow_rate_mps); absent → 0 m
 
 Modes (parameter ``mode``):
 
@@ -50,18 +54,23 @@ The operator: the built-in ``intent`` (stand, walk_in_place, walk_forward,
 shake_leg, reach, or ``scenario``: the operator scenario library's
 generator named by ``scenario``; sim/tablis/intents.py) drives hands and
 feet through a human-like impedance (sim/tablis/operator.py), applied on
-grips and pedals.
+grips and pedals. It walks on the floor it feels: each foot's target z is
+raised by the master's floor height under that pedal, moving toward it at
+``floor_follow_rate_mps`` (the floor jumps when the slave detects a step).
 
 Parameters: description, armature_rule, mode, clock_topic, pace_clock_topic,
 max_lead_s, pace_timeout_s, rate_hz, step_timeout_s,
 command_hold_s, first_command_timeout_s, max_catchup_steps, intent,
-intent_repeat, intent_start_s, scenario, walk_steps, step_length_m, gait_period_s, foot_load_n,
-shake_amplitude_m, operator_every, friction, armature.
+intent_repeat, intent_start_s, scenario, walk_steps, step_length_m, gait_period_s, walk_lift_m,
+foot_load_n,
+shake_amplitude_m, floor_follow_rate_mps, operator_every, friction, armature.
 
 Bad input: a command with unknown or missing joints, or a non-finite
 torque, is rejected (counted, throttled warning) and the held command is
 used; a held command older than ``command_hold_s`` (sim time) becomes zero
 torque (a motor-driver watchdog). Torques are clipped to the peak limits.
+A non-finite floor height in /master/state is ignored (that foot keeps its
+last height; counted, throttled warning).
 """
 
 from __future__ import annotations
@@ -77,6 +86,7 @@ from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
+from tablis_interfaces.msg import MasterState
 from tablis_interfaces.msg import VirtualOperatorState as VirtualOperatorStateMsg
 
 from sim.tablis.intents import INTENTS, make_intent
@@ -93,6 +103,7 @@ CLOCK_TOPIC = "/clock"
 JOINT_STATE_TOPIC = "/master/joint_states"
 COMMAND_TOPIC = "/master/joint_torque_command"
 OPERATOR_TOPIC = "/master/virtual_operator"
+MASTER_STATE_TOPIC = "/master/state"
 # The pace clock is latest-value: best effort (matches any /clock publisher), shallow.
 PACE_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.BEST_EFFORT
@@ -144,8 +155,15 @@ class TablisSimConfig:
     walk_steps: int = param(10, "walk intents: number of steps", lo=1, hi=1000)
     step_length_m: float = param(0.2, "walk_forward: distance per step (m)", lo=0.0, hi=0.5)
     gait_period_s: float = param(1.6, "walk intents: gait cycle, two steps (s)", lo=0.4, hi=10.0)
+    walk_lift_m: float = param(
+        0.08, "walk intents: swing foot clearance (m; a step up needs more)", lo=0.0, hi=0.3
+    )
     foot_load_n: float = param(10.0, "how hard a standing foot presses down (N)", lo=0.0, hi=800.0)
     shake_amplitude_m: float = param(0.06, "shake_leg: amplitude (m)", lo=0.0, hi=0.2)
+    floor_follow_rate_mps: float = param(
+        0.2, "foot targets follow the master's floor heights this fast (m/s; 0: never)",
+        lo=0.0, hi=10.0,
+    )  # fmt: skip
     operator_every: int = param(10, "publish VirtualOperatorState every N steps", lo=1, hi=100000)
     friction: bool = param(True, "joint friction")
     armature: bool = param(True, "reflected rotor inertia")
@@ -168,6 +186,8 @@ class TablisSimNode(Node):
         self.operator = VirtualOperator(self._make_intent())
         self.joint_names = self.tablis.joint_names
         self.rejections = RejectionCounter(self, "torque commands")
+        self.floor_rejections = RejectionCounter(self, "floor heights")
+        self._floor_m = np.zeros(2)  # newest (left, right) master floor heights (m)
         self._held = np.zeros(len(self.joint_names))
         self._held_t_s = -math.inf
         self._commands_seen = 0
@@ -192,6 +212,7 @@ class TablisSimNode(Node):
             VirtualOperatorStateMsg, OPERATOR_TOPIC, STREAM_QOS
         )
         self.create_subscription(JointState, COMMAND_TOPIC, self._on_command, STREAM_QOS)
+        self.create_subscription(MasterState, MASTER_STATE_TOPIC, self._on_master, STREAM_QOS)
         self._started_wall = time.monotonic()
         self._waiting_since = time.monotonic()
         if c.mode == "lockstep":
@@ -216,10 +237,14 @@ class TablisSimNode(Node):
             kwargs = {
                 "steps": c.walk_steps,
                 "period_s": c.gait_period_s,
+                "lift_m": c.walk_lift_m,
                 "foot_load_n": c.foot_load_n,
             }
             if c.intent == "walk_forward":
                 kwargs["step_length_m"] = c.step_length_m
+        elif c.intent == "carry":
+            kwargs = {"steps": c.walk_steps, "period_s": c.gait_period_s,
+                      "step_length_m": c.step_length_m, "foot_load_n": c.foot_load_n}  # fmt: skip
         elif c.intent in ("stand", "reach"):
             kwargs = {"foot_load_n": c.foot_load_n}
         elif c.intent == "shake_leg":
@@ -326,8 +351,18 @@ class TablisSimNode(Node):
             self._intent_t0_s, intent_t = t_s, 0.0
         return intent_t
 
+    def _on_master(self, msg: MasterState) -> None:
+        heights = np.array([msg.left_floor_height_m, msg.right_floor_height_m])
+        finite = np.isfinite(heights)
+        if not finite.all():
+            self.floor_rejections.reject(
+                InputRejected("floor_height_m", heights.tolist(), "non-finite floor height")
+            )
+        self._floor_m[finite] = heights[finite]
+
     def _advance(self, tau_nm: np.ndarray) -> None:
         intent_t = self._intent_time(self.world.t_s)
+        self.operator.follow_floor(self._floor_m, self.config.floor_follow_rate_mps * self.dt_s)
         ee = self.world.end_effectors()
         wrenches = self.operator.wrenches(intent_t, ee)
         if self.world.steps % self.config.operator_every == 0:
