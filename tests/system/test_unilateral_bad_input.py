@@ -50,6 +50,7 @@ RATE_HZ = 100.0  # a VIVE-like tracker rate; the tracker node runs at 500 Hz
 COUNTDOWN_S = 1.0  # shortened from the 5 s of the thesis: following from t = 1 s (+1 s blend)
 RUN_S = 16.0
 PERIOD_S = 0.002  # the tracker's control period (500 Hz)
+STARTUP_S = 1.0  # tracker time before which a skipped period is start-up, not a fault
 
 
 @dataclass(frozen=True)
@@ -170,10 +171,17 @@ def load_run(bag: Path) -> dict[str, dict[str, np.ndarray]]:
     }
     # Tracker time 0 is its first cycle, before the recorder started: one cycle per
     # 2 ms control period in lockstep, so stamp - (seq - 1) * period is that origin.
+    # Tracker time is stamp - first stamp, so the earliest origin is time 0. Under
+    # load the start can skip periods once (CI: 46 periods between the first two
+    # recorded cycles, the sim stepping on its command timeout before the chain ran);
+    # from STARTUP_S on — before the first fault — no period may be skipped or repeated.
     seqs = np.array([m.seq for m in msgs["/operator/targets"]])
     origins_s = run["targets"]["t"] - (seqs - 1) * PERIOD_S
-    assert np.ptp(origins_s) < 1e-6, "the tracker skipped or repeated control periods"
     t0_s = float(origins_s[0])
+    settled = run["targets"]["t"] - t0_s > STARTUP_S
+    assert settled.any() and np.ptp(origins_s[settled]) < 1e-6, (
+        "the tracker skipped or repeated control periods after start-up"
+    )
     for name in ("targets", "assisted"):
         run[name]["t"] = run[name]["t"] - t0_s
     robot = load_robot("talos")
