@@ -233,11 +233,12 @@ def internal_force_metrics(rec: Recording) -> dict[str, Any]:
             "p95_n": float(np.percentile(f, 95)), "samples": int(f.size)}  # fmt: skip
 
 
-def band_energy(t_s: np.ndarray, x: np.ndarray, band_hz=RESONANCE_BAND_HZ) -> dict[str, float]:
-    """Power of ``x`` (N, k) in ``band_hz`` (units², Welch PSD integrated), and its share.
+def _uniform_for_band(
+    t_s: np.ndarray, x: np.ndarray, band_hz
+) -> tuple[float, np.ndarray, np.ndarray]:
+    """(dt, grid, x on it as (M, k)): the finite rows of ``x`` resampled on their median period.
 
-    The signal is resampled on its median period; the mean is removed.
-    Raises ValueError when the rate cannot resolve the band or it is too short.
+    Raises ValueError when the rate cannot resolve ``band_hz`` or ``x`` is too short.
     """
     t_s, x = np.asarray(t_s, float), np.asarray(x, float).reshape(len(t_s), -1)
     ok = np.isfinite(x).all(axis=1)
@@ -252,6 +253,16 @@ def band_energy(t_s: np.ndarray, x: np.ndarray, band_hz=RESONANCE_BAND_HZ) -> di
         raise ValueError(f"shorter than {2.0 / band_hz[0]} s")
     grid = np.arange(t_s[0], t_s[-1], dt)
     y = resample(t_s, x, grid).reshape(len(grid), -1)
+    return dt, grid, y
+
+
+def band_energy(t_s: np.ndarray, x: np.ndarray, band_hz=RESONANCE_BAND_HZ) -> dict[str, float]:
+    """Power of ``x`` (N, k) in ``band_hz`` (units², Welch PSD integrated), and its share.
+
+    The signal is resampled on its median period; the mean is removed.
+    Raises ValueError when the rate cannot resolve the band or it is too short.
+    """
+    dt, grid, y = _uniform_for_band(t_s, x, band_hz)
     freqs, psd = signal.welch(y, fs=1.0 / dt, axis=0, nperseg=min(len(grid), int(4.0 / dt)),
                               detrend="constant")  # fmt: skip
     psd = psd.reshape(len(freqs), -1).sum(axis=1)
@@ -275,19 +286,7 @@ def decay_time_s(t_s: np.ndarray, x: np.ndarray, band_hz=RESONANCE_BAND_HZ,
     constant: a limit cycle has none, and this reads the same for both.
     Raises ValueError when the rate cannot resolve the band or ``x`` is too short.
     """
-    t_s, x = np.asarray(t_s, float), np.asarray(x, float).reshape(len(t_s), -1)
-    ok = np.isfinite(x).all(axis=1)
-    t_s, x = t_s[ok], x[ok]
-    if len(t_s) < 16:
-        raise ValueError(f"{len(t_s)} finite samples (16 needed)")
-    dt = float(np.median(np.diff(t_s)))
-    if dt <= 0 or 0.5 / dt <= band_hz[1]:
-        raise ValueError(f"sample rate {1 / dt if dt > 0 else 0:.0f} Hz cannot resolve "
-                         f"{band_hz[1]} Hz")  # fmt: skip
-    if t_s[-1] - t_s[0] < 2.0 / band_hz[0]:
-        raise ValueError(f"shorter than {2.0 / band_hz[0]} s")
-    grid = np.arange(t_s[0], t_s[-1], dt)
-    y = resample(t_s, x, grid).reshape(len(grid), -1)
+    dt, grid, y = _uniform_for_band(t_s, x, band_hz)
     sos = signal.butter(2, band_hz, btype="bandpass", fs=1.0 / dt, output="sos")
     y = signal.sosfiltfilt(sos, y - y.mean(axis=0), axis=0)
     envelope = np.sqrt((np.abs(signal.hilbert(y, axis=0)) ** 2).sum(axis=1))
