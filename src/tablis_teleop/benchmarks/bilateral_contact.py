@@ -8,6 +8,12 @@ hand (left: soft block, right: hard block), raw slave force and fed-back
 (:func:`~tablis_teleop.analysis.metrics.decay_time_s`). ``--bags DIR``
 analyses ``DIR/shaped`` and ``DIR/flat`` from an earlier run instead.
 
+``--set`` passes parameters to both runs, ``--serial`` runs them one after
+the other. The share of humanoid_sim steps taken on a command timeout is
+printed: lockstep is exact only when it is 0 (a loaded machine makes the sim
+step on without the stabilizer's command; ``--set
+humanoid_sim.command_timeout_s=1.0`` waits longer).
+
 Thesis 5.4, Fig 5.10-5.11. Run: ``teleop bench bilateral_contact [--out DIR | --bags DIR]``.
 """
 
@@ -113,6 +119,20 @@ def start_run(out: Path, extra: Sequence[str], domain_id: int, env: dict | None 
     )  # fmt: skip
 
 
+def _finished(name: str, proc: subprocess.Popen) -> bool:
+    """Wait for one run; print its output's tail and return False if it failed."""
+    stdout, _ = proc.communicate()
+    if proc.returncode != 0:
+        print(f"{name} run failed ({proc.returncode}):\n{stdout[-3000:]}", file=sys.stderr)
+    return proc.returncode == 0
+
+
+def timeout_share(rec: Any) -> float:
+    """Share of humanoid_sim steps taken on a command timeout (lockstep not exact)."""
+    timeouts = rec.col("/slave/sensors", "command_timeouts")
+    return float(timeouts[-1] / max(len(timeouts), 1)) if len(timeouts) else float("nan")
+
+
 def table(results: dict[str, dict[str, dict[str, float]]]) -> str:
     """One row per run and hand."""
     head = (f"{'run':<7}{'block':<6}{'onset s':>8}  {'peak N':>13}  {'rise N/s':>13}  "
@@ -135,6 +155,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     parser.add_argument("--out", help="record the two bags under this new directory")
     parser.add_argument("--bags", help="analyse DIR/shaped and DIR/flat instead of running")
+    parser.add_argument(
+        "--set", action="append", default=[], metavar="NODE.PARAM=VALUE",
+        help="extra parameter for both runs (repeatable), as teleop run --set",
+    )  # fmt: skip
+    parser.add_argument(
+        "--serial", action="store_true",
+        help="run the two one after the other (half the load, fewer lockstep timeouts)",
+    )  # fmt: skip
     args = parser.parse_args(argv)
     if args.bags:
         root = Path(args.bags)
@@ -144,23 +172,26 @@ def main(argv: Sequence[str] | None = None) -> int:
         env = {**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
         domain = int(env.get("ROS_DOMAIN_ID", str(1 + os.getpid() % 100)))
         wall = time.monotonic()
-        procs = {
-            name: start_run(root / name, extra, d, env)
-            for (name, extra), d in zip(RUNS.items(), run_domains(domain), strict=True)
-        }
-        for name, proc in procs.items():
-            stdout, _ = proc.communicate()
-            if proc.returncode != 0:
-                print(f"{name} run failed ({proc.returncode}):\n{stdout[-3000:]}", file=sys.stderr)
+        procs = {}
+        for (name, extra), d in zip(RUNS.items(), run_domains(domain), strict=True):
+            procs[name] = start_run(root / name, (*extra, *args.set), d, env)
+            if args.serial and not _finished(name, procs[name]):
                 return 1
+        if not args.serial and not all(_finished(n, p) for n, p in procs.items()):
+            return 1
         print(
             f"two runs of {SIM_S:g} s sim in {time.monotonic() - wall:.0f} s wall; bags in {root}"
         )
+    recordings = {name: load_recording(root / name) for name in RUNS}
     results = {
-        name: {limb: contact_numbers(load_recording(root / name), limb) for limb in HANDS}
-        for name in RUNS
+        name: {limb: contact_numbers(rec, limb) for limb in HANDS}
+        for name, rec in recordings.items()
     }
     print(table(results))
+    print(
+        "humanoid_sim steps on a command timeout: "
+        + ", ".join(f"{name} {100 * timeout_share(rec):.1f} %" for name, rec in recordings.items())
+    )
     return 0
 
 

@@ -36,7 +36,13 @@ in arrivals longer than ``timeout_s`` while the feedback is stale, and its
 arrival lag (master time at arrival − stamp) exceeds that of the last fresh
 sample by more than ``timeout_s``: the jump becomes a time-base offset
 (``stamp_offset_s``, counted in ``feedback_reanchors``) taken out of every
-age from then on. While the feedback is fresh, or while samples keep
+age from then on. The first sample back can arrive before the master's
+pacing has resumed (the pace clock is a separate, best-effort topic), so
+the master still runs ahead for a moment and the lag grows after the
+re-anchor (outage test runs: by 0.05 s over 0.15 s, and the feedback went
+stale again); for ``slave.reanchor_settle_s`` after a re-anchor the offset
+therefore also takes up any growth of the lag over the last fresh one.
+Outside that window, while the feedback is fresh, or while samples keep
 arriving, nothing is re-anchored, so samples that age over a working link
 still read as old; without a fresh sample ever seen (start-up) the stamps
 are taken as they are; samples newer than the corrected clock shrink the
@@ -354,6 +360,7 @@ class HapticController:
         self._feedback_stale = True
         self._fresh_lag_s: float | None = None  # arrival lag of the last fresh sample (s)
         self._arrival_s: float | None = None  # master time of the last accepted sample (s)
+        self._settle_until_s = -math.inf  # end of the settle window after a re-anchor (s)
         self.floor_heights = FloorHeights(self.config.floor)
         self.contacts.reset()
         self.odometry.reset()
@@ -379,7 +386,12 @@ class HapticController:
         timeout_s = self.config.slave.timeout_s
         lag_s = self._t_last_s - self.stamp_offset_s - sample.stamp_ns * 1e-9
         if not self._feedback_stale:
-            if lag_s < 0.0 < self.stamp_offset_s:
+            settling = self._t_last_s <= self._settle_until_s
+            if settling and self._fresh_lag_s is not None and lag_s > self._fresh_lag_s:
+                # The master still ran ahead after the re-anchor (module doc).
+                self.stamp_offset_s += lag_s - self._fresh_lag_s
+                lag_s = self._fresh_lag_s
+            elif lag_s < 0.0 < self.stamp_offset_s:
                 # Newer than the corrected clock: the time lines came closer again.
                 self.stamp_offset_s = max(self.stamp_offset_s + lag_s, 0.0)
                 lag_s = self._t_last_s - self.stamp_offset_s - sample.stamp_ns * 1e-9
@@ -392,6 +404,7 @@ class HapticController:
         ):
             self.stamp_offset_s += lag_s - self._fresh_lag_s
             self.feedback_reanchors += 1
+            self._settle_until_s = self._t_last_s + self.config.slave.reanchor_settle_s
         self._arrival_s = self._t_last_s
 
     def set_floor_heights(self, sample: FloorHeightsSample) -> None:

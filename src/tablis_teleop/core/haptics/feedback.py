@@ -46,6 +46,12 @@ class SlaveFeedbackConfig:
     shaping: BandShapingConfig = field(default_factory=BandShapingConfig)
     timeout_s: float = param(0.05, "feedback older than this fades out (s)", lo=0.001, hi=10.0)
     fade_s: float = param(0.1, "duration of the fade out / in (s)", lo=0.001, hi=10.0)
+    reanchor_settle_s: float = param(
+        1.0,
+        "after a re-anchor the time-base offset follows a growing arrival lag this long (s)",
+        lo=0.0,
+        hi=10.0,
+    )
     max_force_n: float = param(5000.0, "larger slave forces are rejected as broken (N)", lo=1.0)
     max_torque_nm: float = param(1000.0, "larger slave moments are rejected (N m)", lo=0.1)
 

@@ -119,3 +119,26 @@ def test_no_reanchor_while_fresh_or_before_any_fresh_sample():
     ctl = HapticController(MASTER, _feedback_only())
     fz, stale = _run(ctl, t, lag_s=lambda t_s: 0.2, gap=(0.5, 0.7))
     assert stale.all() and np.all(fz == 0.0) and ctl.feedback_reanchors == 0
+
+
+def test_lag_still_growing_after_the_reanchor_is_taken_up_while_settling():
+    # The first samples back arrive before the master's pacing has resumed: the lag is
+    # 0.30 s at the re-anchor and grows to 0.35 s over the next 0.15 s (the master still
+    # unpaced), then stays. Seen in the outage system test: without the settle window the
+    # age ends 0.05 s over the first fresh one, past timeout_s, and stays stale.
+    def lag_s(t_s: float) -> float:
+        return 0.0 if t_s < OUTAGE_S[1] else 0.30 + 0.05 * min((t_s - OUTAGE_S[1]) / 0.15, 1.0)
+
+    ctl = HapticController(MASTER, _feedback_only())
+    t = np.arange(5000) * DT
+    fz, stale = _run(ctl, t, lag_s=lag_s)
+    assert ctl.feedback_reanchors == 1
+    assert ctl.stamp_offset_s == pytest.approx(0.35, abs=2 * DT)
+    assert not stale[t >= OUTAGE_S[1]].any()
+    assert fz[-1] == pytest.approx(fz[int(0.9 / DT)], rel=1e-3)
+    # Growth after the window is a slow link again: it reads as old (stale, faded).
+    ctl = HapticController(MASTER, _feedback_only())
+    late = OUTAGE_S[1] + ctl.config.slave.reanchor_settle_s + 0.2
+    fz, stale = _run(ctl, t, lag_s=lambda t_s: lag_s(min(t_s, OUTAGE_S[1])) + (
+        0.0 if t_s < late else 0.2 * (t_s - late)))  # fmt: skip
+    assert ctl.feedback_reanchors == 1 and stale[-300:].all() and np.all(fz[-300:] == 0.0)
