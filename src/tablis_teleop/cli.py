@@ -167,6 +167,11 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("name")
     bench.add_argument("rest", nargs=argparse.REMAINDER)
     bench.set_defaults(func=cmd_bench)
+    mode = sub.add_parser("mode", help="ask the running graph for a mode change (SetTeleopMode)")
+    from tablis_teleop import mode_request
+
+    mode_request.add_arguments(mode)
+    mode.set_defaults(func=mode_request.main)
     graphs = sub.add_parser("graphs", help="list graphs")
     graphs.set_defaults(func=cmd_graphs)
     return parser

@@ -4,7 +4,7 @@
 virtual operator runs the ``carry`` intent (reach, hold, lift, hold it up),
 humanoid_sim grasps the pallet at 5 s (fixed constraints), and a separate
 process asks /teleop/set_mode for DUAL_ARM at 5.2 s of sim time
-(``teleop bench bilateral_carry set-mode``), so the task-oriented mode is
+(``teleop mode DUAL_ARM --at-s``), so the task-oriented mode is
 on from before the lift. The recording is read back with the benchmark's
 :func:`carry_metrics`; asserted: the service accepted the request and the
 recorded /teleop/mode has dual_arm on from before the lift to the end; no
@@ -39,8 +39,7 @@ pytestmark = [pytest.mark.slow]
 def test_task_oriented_grasp_and_lift_of_the_pallet(tmp_path):
     # Both subprocesses on this test process' domain (tests/conftest.py).
     requester = subprocess.Popen(
-        [str(TELEOP), "bench", "bilateral_carry", "set-mode", "--at-s", str(MODE_AT_S),
-         "--timeout-s", "3400"],
+        [str(TELEOP), "mode", "DUAL_ARM", "--at-s", str(MODE_AT_S), "--timeout-s", "3400"],
         env=teleop_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
         text=True, stdin=subprocess.DEVNULL,
     )  # fmt: skip

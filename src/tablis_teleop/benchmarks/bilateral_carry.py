@@ -2,7 +2,6 @@
 
     ./bringup_scripts/teleop bench bilateral_carry [--distance-m 0.3] [--modes plain task]
         [--graph bilateral_local|bilateral_two_host] [--link interference] [--out DIR]
-    ./bringup_scripts/teleop bench bilateral_carry set-mode --at-s 5.2 [--mode DUAL_ARM]
 
 The graph's humanoid sim runs the ``table_carry`` scene and grasps the pallet
 at ``GRASP_AT_S`` (``humanoid_sim`` ``grasp_object``: fixed constraints
@@ -12,8 +11,8 @@ operator on the master runs the ``carry`` intent
 forward with the graph's gait, 0.1 m per 1.6 s step). ``plain`` leaves the
 mode alone (plain bilateral control: each slave hand follows its own master
 grip); ``task`` asks ``/teleop/set_mode`` for DUAL_ARM at ``MODE_AT_S``
-through the ``set-mode`` command below (a scheduled service call from a
-separate process: the mode goes through teleop_mode's rules and
+through ``teleop mode DUAL_ARM --at-s`` (a scheduled service call from a
+separate process, :mod:`tablis_teleop.mode_request`: the mode goes through teleop_mode's rules and
 /teleop/mode, as an operator's button would), so the IK keeps the hands'
 relative pose and the master couples the grips. Each run is recorded and
 read back (:func:`carry_metrics`): fall, drop (the hands' summed load, 0.1 s
@@ -29,7 +28,7 @@ the table (measured: 0.3 m asked, 0.02 m walked, the hands' load lost,
 internal-force growth 47): a walking carry needs a scene with room ahead
 (or a step back first), not done yet.
 
-``bilateral_two_host`` needs root (network namespaces); ``set-mode`` then
+``bilateral_two_host`` needs root (network namespaces); ``teleop mode`` then
 runs inside the slave host's namespace. The distance is walked at the
 graph's pace (0.1 m per 1.6 s step), so 3 m is ~50 s of sim time: tens of
 minutes of wall time on an idle 2-core machine, hours on a loaded one.
@@ -96,52 +95,6 @@ def duration_for(distance_m: float) -> float:
     if distance_m <= 0.0:
         return WALK_START_S  # (+ ~1.5 s to readiness): about when the slave's walk starts
     return WALK_START_S + 0.5 * steps_for(distance_m) * GAIT_PERIOD_S + 2.0
-
-
-# ---------------------------------------------------------------------- set-mode
-
-
-def set_mode_at(at_s: float, mode: str, enable: bool, timeout_s: float,
-                clock_topic: str = "/clock") -> int:  # fmt: skip
-    """Wait for the slave clock >= ``at_s``, call /teleop/set_mode; print the answer; 0 iff ok."""
-    import rclpy
-    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-    from rosgraph_msgs.msg import Clock
-    from tablis_interfaces.srv import SetTeleopMode
-
-    rclpy.init()
-    node = rclpy.create_node("carry_mode_request")
-    now = {"t_s": -1.0}
-
-    def on_clock(msg: Clock) -> None:
-        now["t_s"] = msg.clock.sec + msg.clock.nanosec * 1e-9
-
-    qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                     reliability=ReliabilityPolicy.BEST_EFFORT)  # fmt: skip
-    node.create_subscription(Clock, clock_topic, on_clock, qos)
-    client = node.create_client(SetTeleopMode, "/teleop/set_mode")
-    deadline = time.monotonic() + timeout_s
-    try:
-        while now["t_s"] < at_s and time.monotonic() < deadline:
-            rclpy.spin_once(node, timeout_sec=0.05)
-        if now["t_s"] < at_s or not client.wait_for_service(timeout_sec=10.0):
-            print(f"set-mode: no {clock_topic} >= {at_s} s or no service within {timeout_s} s",
-                  flush=True)  # fmt: skip
-            return 1
-        sent_s = now["t_s"]
-        request = SetTeleopMode.Request(mode=getattr(SetTeleopMode.Request, mode), enable=enable)
-        future = client.call_async(request)
-        rclpy.spin_until_future_complete(node, future, timeout_sec=30.0)
-        answer = future.result()
-        if answer is None:
-            print(f"set-mode: {mode} sent at sim {sent_s:.3f} s: no answer", flush=True)
-            return 1
-        print(f"set-mode: {mode}={enable} sent at sim {sent_s:.3f} s: accepted={answer.accepted} "
-              f"dual_arm={answer.dual_arm} reason={answer.reason!r}", flush=True)  # fmt: skip
-        return 0 if answer.accepted else 1
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
 
 
 # ---------------------------------------------------------------------- analysis
@@ -318,7 +271,7 @@ def run_carry_graph(mode: str, graph: str, out: Path, distance_m: float, link: s
             # namespace holds only the emulated link, discovery must reach the slave's nodes.
             env.update(ROS_AUTOMATIC_DISCOVERY_RANGE="SUBNET", FASTDDS_BUILTIN_TRANSPORTS="UDPv4")
         requester = subprocess.Popen(
-            [*prefix, str(TELEOP), "bench", "bilateral_carry", "set-mode", "--at-s", str(MODE_AT_S),
+            [*prefix, str(TELEOP), "mode", "DUAL_ARM", "--at-s", str(MODE_AT_S),
              "--timeout-s", str(timeout_s), "--clock-topic", clock],
             env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
             stdin=subprocess.DEVNULL,
@@ -355,17 +308,8 @@ def format_row(graph: str, link: str | None, r: dict[str, Any]) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the carries and print the table, or (``set-mode``) request a mode at a sim time."""
+    """Run the carries and print the table."""
     argv = list(argv if argv is not None else sys.argv[1:])
-    if argv[:1] == ["set-mode"]:
-        p = argparse.ArgumentParser(prog="teleop bench bilateral_carry set-mode")
-        p.add_argument("--at-s", type=float, required=True, help="sim time of the request")
-        p.add_argument("--mode", default="DUAL_ARM", help="SetTeleopMode request constant")
-        p.add_argument("--disable", action="store_true", help="switch the option off")
-        p.add_argument("--timeout-s", type=float, default=3600.0, help="wall time to wait")
-        p.add_argument("--clock-topic", default="/clock", help="the slave's clock")
-        a = p.parse_args(argv[1:])
-        return set_mode_at(a.at_s, a.mode, not a.disable, a.timeout_s, a.clock_topic)
     p = argparse.ArgumentParser(prog="teleop bench bilateral_carry",
                                 description=__doc__.split("\n")[0])  # fmt: skip
     p.add_argument("--distance-m", type=float, default=0.3, help="walk while carrying (m)")
