@@ -16,10 +16,12 @@ slave force x 0.2 straight through). Read back from the bags:
 What is printed but not asserted (``-s``): the mid-band decay time
 (:func:`~tablis_teleop.analysis.metrics.decay_time_s`). Measured here it is
 ``inf`` in both runs, both blocks: the slave's hands chatter at 25-40 Hz for
-the whole hold (raw peaks of 400-700 N on the hard block, std ~50 N; the
-same press in the one-process chain, ``sim.scenarios.SlaveLoop``, gives a
-std of 4 N), so there is no mid-band ring that decays with shaping and
-persists without it. That thesis claim is not reproduced by this chain.
+the whole hold (raw peaks of 400-700 N on the hard block, std ~50-70 N),
+so there is no mid-band ring that decays with shaping and persists without
+it. That thesis claim is not reproduced by this chain. The chatter is the
+bilateral loop's limit cycle: without force feedback (``teleop bench
+bilateral_contact --runs off``) the same press holds 53.5 +- 1.0 N, and it
+does not depend on lockstep timeouts (README, "Soft vs hard block contact").
 """
 
 from __future__ import annotations

@@ -9,10 +9,13 @@ hand (left: soft block, right: hard block), raw slave force and fed-back
 analyses ``DIR/shaped`` and ``DIR/flat`` from an earlier run instead.
 
 ``--set`` passes parameters to both runs, ``--serial`` runs them one after
-the other. The share of humanoid_sim steps taken on a command timeout is
-printed: lockstep is exact only when it is 0 (a loaded machine makes the sim
-step on without the stabilizer's command; ``--set
-humanoid_sim.command_timeout_s=1.0`` waits longer).
+the other, ``--runs shaped flat off`` adds a control run without force
+feedback (``off``). "hold std" is the spread of |f| over the steady press
+(0.5 s after the onset to 0.4 s before the release): the hard block's
+contact chatter, which a 1-10 Hz band misses. The share of humanoid_sim
+steps taken on a command timeout is printed: lockstep is exact only when
+it is 0 (a loaded machine makes the sim step on without the stabilizer's
+command; ``--set humanoid_sim.command_timeout_s=1.0`` waits longer).
 
 Thesis 5.4, Fig 5.10-5.11. Run: ``teleop bench bilateral_contact [--out DIR | --bags DIR]``.
 """
@@ -53,8 +56,12 @@ FLAT = tuple(
     for gain in ("low_gain", "mid_gain", "high_gain")
 )
 RUNS = {"shaped": (), "flat": FLAT}
+# The control: no force feedback at all (the master's grips are not pushed back).
+OFF = ("tablis_controller.controller.slave.enabled=false",)
+ALL_RUNS = {**RUNS, "off": OFF}
 HANDS = {"left_hand": "soft", "right_hand": "hard"}
 HOLD_S = 3.2  # analysis window from the contact onset
+RELEASE_MARGIN_S = 0.4  # the grips start up ~3.0 s after the onset
 RAW, FED = ("/slave/limb_wrenches", "{}_force_n"), ("/master/haptic_state", "{}_f_slave_n")
 
 
@@ -98,7 +105,12 @@ def contact_numbers(rec: Any, limb: str) -> dict[str, float]:
         out[f"{name}_peak_n"] = float(np.linalg.norm(f[hold], axis=1).max())
         out[f"{name}_rise_nps"] = rise_rate_nps(t, f, start)
         out[f"{name}_band_rms_n"] = band_energy(t[hold], f[hold])["band_rms"]
-        out[f"{name}_decay_s"] = decay_time_s(t[hold], f[hold])
+        # Decay: from the impact to before the release (the lift rings the band again).
+        pressed = (t >= start) & (t <= start + HOLD_S - RELEASE_MARGIN_S)
+        out[f"{name}_decay_s"] = decay_time_s(t[pressed], f[pressed])
+        # The steady press, without the impact and the release: how much it chatters.
+        steady = (t >= start + 0.5) & (t <= start + HOLD_S - RELEASE_MARGIN_S)
+        out[f"{name}_hold_std_n"] = float(np.linalg.norm(f[steady], axis=1).std())
     return out
 
 
@@ -136,7 +148,8 @@ def timeout_share(rec: Any) -> float:
 def table(results: dict[str, dict[str, dict[str, float]]]) -> str:
     """One row per run and hand."""
     head = (f"{'run':<7}{'block':<6}{'onset s':>8}  {'peak N':>13}  {'rise N/s':>13}  "
-            f"{'mid rms N':>13}  {'decay s':>13}   (raw / fed back)")  # fmt: skip
+            f"{'mid rms N':>13}  {'decay s':>13}  {'hold std N':>13}"
+            "   (raw / fed back)")  # fmt: skip
     rows = [head]
     for run, limbs in results.items():
         for limb, c in limbs.items():
@@ -144,6 +157,7 @@ def table(results: dict[str, dict[str, dict[str, float]]]) -> str:
             cells += [f"{c[f'raw_{k}']:6.0f}/{c[f'fed_{k}']:<6.0f}" for k in ("rise_nps",)]
             cells += [f"{c[f'raw_{k}']:6.2f}/{c[f'fed_{k}']:<6.2f}" for k in ("band_rms_n",)]
             cells += [f"{c[f'raw_{k}']:6.2f}/{c[f'fed_{k}']:<6.2f}" for k in ("decay_s",)]
+            cells += [f"{c[f'raw_{k}']:6.1f}/{c[f'fed_{k}']:<6.1f}" for k in ("hold_std_n",)]
             rows.append(f"{run:<7}{HANDS[limb]:<6}{c['onset_s']:8.2f}  " + "  ".join(cells))
     return "\n".join(rows)
 
@@ -160,6 +174,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         help="extra parameter for both runs (repeatable), as teleop run --set",
     )  # fmt: skip
     parser.add_argument(
+        "--runs", nargs="+", choices=list(ALL_RUNS), default=list(RUNS),
+        help="which runs (default shaped flat; 'off' = no force feedback, needs --serial "
+        "with three)",
+    )  # fmt: skip
+    parser.add_argument(
         "--serial", action="store_true",
         help="run the two one after the other (half the load, fewer lockstep timeouts)",
     )  # fmt: skip
@@ -172,9 +191,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         env = {**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
         domain = int(env.get("ROS_DOMAIN_ID", str(1 + os.getpid() % 100)))
         wall = time.monotonic()
+        if len(args.runs) > 2 and not args.serial:
+            parser.error("more than two runs side by side need more DDS domains: use --serial")
+        # One after the other: all in our domain; side by side: ours and 101.
+        domains = [domain] * len(args.runs) if args.serial else run_domains(domain)
         procs = {}
-        for (name, extra), d in zip(RUNS.items(), run_domains(domain), strict=True):
-            procs[name] = start_run(root / name, (*extra, *args.set), d, env)
+        for name, d in zip(args.runs, domains, strict=False):
+            procs[name] = start_run(root / name, (*ALL_RUNS[name], *args.set), d, env)
             if args.serial and not _finished(name, procs[name]):
                 return 1
         if not args.serial and not all(_finished(n, p) for n, p in procs.items()):
@@ -182,7 +205,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(
             f"two runs of {SIM_S:g} s sim in {time.monotonic() - wall:.0f} s wall; bags in {root}"
         )
-    recordings = {name: load_recording(root / name) for name in RUNS}
+    names = args.runs if not args.bags else [n for n in ALL_RUNS if (root / n).exists()]
+    recordings = {name: load_recording(root / name) for name in names}
     results = {
         name: {limb: contact_numbers(rec, limb) for limb in HANDS}
         for name, rec in recordings.items()
