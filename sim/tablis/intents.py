@@ -16,6 +16,8 @@ through a human-like impedance. Intents:
 * :class:`ShakeLegIntent` — shake one pedal along x, y, z and in yaw, as
   the back-drivability test of thesis Fig 4.16 shakes the leg by hand;
 * :class:`ReachIntent` — reach out with one hand and come back;
+* :class:`HouseworkIntent` — push a box aside with one hand, then step into
+  the freed space with one foot (thesis 6.2, Fig 6.5);
 * :class:`OperatorScenarioIntent` — any motion of the operator scenario
   library (``tablis_teleop.core.operator.scenarios``: tennis swing, high
   kick, walking, ...), mapped onto the seated operator.
@@ -417,6 +419,125 @@ class CarryIntent(Intent):
         return self.walk.walked_distance_m(t_s)
 
 
+class HouseworkIntent(Intent):
+    """Push a chair-sized box aside with one hand, then step into the freed space (thesis Fig 6.5).
+
+    Made for the ``chair_box`` scene (the box stands in front of the robot,
+    its left face just inside the left hand's gripper): the pushing grip moves
+    (minimum jerk) by ``approach_offset_m`` over ``approach_s`` to the pre-push
+    point beside the box, rests ``hold_s``, moves by ``push_offset_m`` over
+    ``push_s`` (the push: the box slides on the floor), rests ``hold_s`` and
+    goes straight back home over ``return_s``. The other grip goes up by
+    ``clear_lift_m`` during the approach and stays up, clear of the pushed
+    box (whose right face ends a few cm from that gripper's home). From :attr:`step_start_s`
+    (hands done) the ``step_limb`` pedal steps alone: its load ramps off over
+    ``shift_s`` (the slave shifts its COM onto the other foot meanwhile), it
+    swings over ``swing_s`` by ``step_offset_m`` with ``step_lift_m``
+    clearance: sideways during the first ``lateral_share`` of the swing,
+    then forward (minimum jerk each; up over the first quarter, down over the
+    last, smoothstep), so that the whole leg is beside the pushed box before
+    the knee comes forward (a diagonal swing, through the graph, drove the
+    thigh and shin into the box's back face and shoved it 0.1 m forward),
+    and its load ramps back over ``shift_s``. A single step with no stance slide: the
+    odometry does not move, the stepping foot lands ``step_offset_m`` (×
+    the tracker scale) from where it stood; only that foot steps because the
+    other foot's path is where the box was pushed to.
+
+    Offsets are in the master frame (x forward, y left, z up); the slave's
+    hand and foot move by the tracker's scale (0.96) times them.
+    """
+
+    name = "housework"
+
+    def __init__(
+        self,
+        home: HomePose,
+        push_limb: str = "left_hand",
+        approach_offset_m: tuple[float, float, float] = (0.08, 0.0, -0.06),
+        push_offset_m: tuple[float, float, float] = (0.0, -0.34, 0.0),
+        clear_lift_m: float = 0.2,
+        approach_s: float = 1.2,
+        hold_s: float = 0.3,
+        push_s: float = 2.0,
+        return_s: float = 1.2,
+        step_limb: str = "left_foot",
+        step_offset_m: tuple[float, float, float] = (0.40, 0.13, 0.0),
+        step_lift_m: float = 0.06,
+        lateral_share: float = 0.4,
+        shift_s: float = 0.6,
+        swing_s: float = 2.5,
+        rest_s: float = 1.0,
+        foot_load_n: float = 150.0,
+    ) -> None:
+        if push_limb not in ("left_hand", "right_hand"):
+            raise ValueError(f"push_limb {push_limb!r} must be left_hand or right_hand")
+        if step_limb not in ("left_foot", "right_foot"):
+            raise ValueError(f"step_limb {step_limb!r} must be left_foot or right_foot")
+        self.home = home
+        self.push_limb = LIMBS.index(push_limb)
+        self.other_hand = RIGHT_HAND if self.push_limb == LEFT_HAND else LEFT_HAND
+        self.step_limb = LIMBS.index(step_limb)
+        self.approach_offset_m = np.asarray(approach_offset_m, dtype=np.float64)
+        self.push_offset_m = np.asarray(push_offset_m, dtype=np.float64)
+        self.clear_lift_m = clear_lift_m
+        self.approach_s, self.hold_s = approach_s, hold_s
+        self.push_s, self.return_s = push_s, return_s
+        self.step_offset_m = np.asarray(step_offset_m, dtype=np.float64)
+        self.step_lift_m = step_lift_m
+        if not 0.0 < lateral_share < 1.0:
+            raise ValueError(f"lateral_share {lateral_share} must be within (0, 1)")
+        self.lateral_share = lateral_share
+        self.shift_s, self.swing_s, self.rest_s = shift_s, swing_s, rest_s
+        self.foot_load_n = foot_load_n
+        self.push_start_s = approach_s + hold_s
+        self.push_end_s = self.push_start_s + push_s
+        self.return_start_s = self.push_end_s + hold_s
+        self.step_start_s = self.return_start_s + return_s
+        self.swing_start_s = self.step_start_s + shift_s
+        self.swing_end_s = self.swing_start_s + swing_s
+        self.duration_s = self.swing_end_s + shift_s + rest_s
+
+    def hand_offset_m(self, t_s: float) -> Vec:
+        """Offset of the pushing grip from home at ``t_s`` (m)."""
+        out = self.approach_offset_m * min_jerk(t_s / self.approach_s)
+        out = out + self.push_offset_m * min_jerk((t_s - self.push_start_s) / self.push_s)
+        return out * (1.0 - min_jerk((t_s - self.return_start_s) / self.return_s))
+
+    def foot_offset_m(self, t_s: float) -> Vec:
+        """Offset of the stepping pedal from home at ``t_s`` (m): up, sideways, forward, down."""
+        u = (t_s - self.swing_start_s) / self.swing_s
+        share = self.lateral_share
+        x, y, z = self.step_offset_m
+        lift = self.step_lift_m * smoothstep(u / 0.25) * smoothstep((1.0 - u) / 0.25)
+        return np.array([
+            x * min_jerk((u - share) / (1.0 - share)),
+            y * min_jerk(u / share),
+            z * min_jerk(u) + (lift if 0.0 < u < 1.0 else 0.0),
+        ])  # fmt: skip
+
+    def step_load(self, t_s: float) -> float:
+        """Share (0..1) of ``foot_load_n`` the stepping pedal presses with at ``t_s``."""
+        off = smoothstep((t_s - self.step_start_s) / self.shift_s)
+        on = smoothstep((t_s - self.swing_end_s) / self.shift_s)
+        return 1.0 - off + on
+
+    def targets(self, t_s: float) -> LimbTargets:
+        """Targets at ``t_s``: push, withdraw, then one step (see class docstring)."""
+        position = self.home.position_m.copy()
+        position[self.push_limb] += self.hand_offset_m(t_s)
+        position[self.other_hand, 2] += self.clear_lift_m * min_jerk(t_s / self.approach_s)
+        position[self.step_limb] += self.foot_offset_m(t_s)
+        ff = np.zeros((len(LIMBS), 6))
+        ff[LEFT_FOOT, 2] = ff[RIGHT_FOOT, 2] = -self.foot_load_n
+        ff[self.step_limb, 2] *= self.step_load(t_s)
+        swinging = self.swing_start_s < t_s < self.swing_end_s
+        stance = (
+            not (swinging and self.step_limb == LEFT_FOOT),
+            not (swinging and self.step_limb == RIGHT_FOOT),
+        )
+        return LimbTargets(position, _level(), ff, stance)
+
+
 class OperatorScenarioIntent(Intent):
     """A motion of the operator scenario library (core/operator/scenarios.py) on TABLIS.
 
@@ -476,7 +597,7 @@ class OperatorScenarioIntent(Intent):
 
 
 INTENTS = ("stand", "walk_in_place", "walk_forward", "shake_leg", "reach", "scenario", "press",
-           "carry")  # fmt: skip
+           "carry", "housework")  # fmt: skip
 
 
 def make_intent(name: str, home: HomePose, **kwargs: object) -> Intent:
@@ -495,6 +616,8 @@ def make_intent(name: str, home: HomePose, **kwargs: object) -> Intent:
         return PressIntent(home, **kwargs)  # type: ignore[arg-type]
     if name == "carry":
         return CarryIntent(home, **kwargs)  # type: ignore[arg-type]
+    if name == "housework":
+        return HouseworkIntent(home, **kwargs)  # type: ignore[arg-type]
     if name == "scenario" or name.startswith("scenario:"):
         from tablis_teleop.core.operator.scenarios import make_scenario
 

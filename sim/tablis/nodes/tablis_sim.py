@@ -245,7 +245,7 @@ class TablisSimNode(Node):
         elif c.intent == "carry":
             kwargs = {"steps": c.walk_steps, "period_s": c.gait_period_s,
                       "step_length_m": c.step_length_m, "foot_load_n": c.foot_load_n}  # fmt: skip
-        elif c.intent in ("stand", "reach"):
+        elif c.intent in ("stand", "reach", "housework"):
             kwargs = {"foot_load_n": c.foot_load_n}
         elif c.intent == "shake_leg":
             kwargs = {"amplitude_m": c.shake_amplitude_m}
