@@ -89,8 +89,11 @@ class HumanoidSimConfig(WorldConfig):
         choices=("lockstep", "realtime"),
     )
     control_period_s: float = param(0.002, "control period = sensor period (s)", lo=0.0005, hi=0.05)
+    # Long enough that a loaded machine does not step on (at load ~35, 0.05 s made
+    # 65 % of the steps use a stale command: lockstep in name only); a lost command
+    # still only costs this much wall time.
     command_timeout_s: float = param(
-        0.05, "lockstep: step anyway after this wall time (s)", lo=0.001, hi=10.0
+        0.5, "lockstep: step anyway after this wall time (s)", lo=0.001, hi=10.0
     )
     ground_truth_period_s: float = param(
         0.01, "ground-truth publish period, sim time (s)", lo=0.0005, hi=10.0

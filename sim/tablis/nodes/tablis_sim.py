@@ -133,8 +133,9 @@ class TablisSimConfig:
         hi=600.0,
     )
     rate_hz: float = param(1000.0, "physics and publish rate (Hz)", lo=100.0, hi=5000.0)
+    # As humanoid_sim's command_timeout_s: long enough for a loaded machine.
     step_timeout_s: float = param(
-        0.1, "lockstep: step without a command after this (wall s)", lo=0.001, hi=10.0
+        0.5, "lockstep: step without a command after this (wall s)", lo=0.001, hi=10.0
     )
     command_hold_s: float = param(
         0.05, "a command older than this (sim s) becomes zero torque", lo=0.0, hi=10.0
