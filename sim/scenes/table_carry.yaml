@@ -3,13 +3,19 @@
 # (oscillates under plain bilateral control) and a 6.5 kg truss-like frame.
 # Table top at 0.75 m, front edge 0.6 m ahead (Talos' grippers hang down to
 # ~0.79 m, 0.5 m ahead); the pallet is straight ahead, the basket left, the truss right.
+# A walking carry needs room ahead: table_x_m / objects_x_m move the table and
+# what lies on it (e.g. ["table_x_m=5.0", "objects_x_m=4.9"]); humanoid_sim's
+# grasp places the grasped object between the hands wherever it was.
 name: table_carry
 description: Table (top 0.75 m) with a 2.5 kg basket, a 7 kg pallet and a 6.5 kg truss frame.
+parameters:
+  table_x_m: 0.95
+  objects_x_m: 0.85
 floor: {friction: 1.0}
 objects:
   - name: table
     role: furniture
-    position_m: [0.95, 0.0, 0.0]
+    position_m: [$table_x_m, 0.0, 0.0]
     on_floor: true
     parts:
       - {size_m: [0.7, 2.4, 0.04], offset_m: [0.0, 0.0, 0.73]}   # top
@@ -21,7 +27,7 @@ objects:
   - name: basket
     role: carry
     mass_kg: 2.5
-    position_m: [0.85, 0.75, 0.751]  # bottom rests on the table top
+    position_m: [$objects_x_m, 0.75, 0.751]  # bottom rests on the table top
     parts:
       - {size_m: [0.35, 0.45, 0.01], offset_m: [0.0, 0.0, 0.005]}       # bottom
       - {size_m: [0.01, 0.45, 0.22], offset_m: [-0.17, 0.0, 0.11]}      # walls
@@ -35,7 +41,7 @@ objects:
   - name: pallet
     role: carry
     mass_kg: 7.0
-    position_m: [0.85, 0.0, 0.751]
+    position_m: [$objects_x_m, 0.0, 0.751]
     parts:
       - {size_m: [0.5, 0.8, 0.025], offset_m: [0.0, 0.0, 0.1075]}       # deck
       - {size_m: [0.5, 0.08, 0.095], offset_m: [0.0, -0.36, 0.0475]}    # runners
@@ -46,7 +52,7 @@ objects:
   - name: truss
     role: carry
     mass_kg: 6.5
-    position_m: [0.85, -0.75, 0.751]
+    position_m: [$objects_x_m, -0.75, 0.751]
     parts:
       - {size_m: [0.04, 0.6, 0.04], offset_m: [-0.15, 0.0, 0.02]}       # chords
       - {size_m: [0.04, 0.6, 0.04], offset_m: [0.15, 0.0, 0.02]}

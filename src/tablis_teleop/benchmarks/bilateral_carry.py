@@ -1,7 +1,8 @@
-"""Benchmark: dual-arm carry of the 7 kg pallet through the bilateral graph (thesis 6.4, issue 8).
+"""Benchmark: dual-arm carry through the bilateral graph (thesis 6.4, issue 8; 7 kg pallet default).
 
     ./bringup_scripts/teleop bench bilateral_carry [--distance-m 0.3] [--modes plain task]
         [--graph bilateral_local|bilateral_two_host] [--link interference] [--out DIR]
+        [--object pallet|basket|truss] [--room-ahead] [--set NODE.PARAM=VALUE]
 
 The graph's humanoid sim runs the ``table_carry`` scene and grasps the pallet
 at ``GRASP_AT_S`` (``humanoid_sim`` ``grasp_object``: fixed constraints
@@ -22,11 +23,11 @@ mean, std, peak, growth = std of the last third / first third), the lift
 and the distance the slave's feet walked while carrying, from the grasp to
 the end.
 
-Known limit: in ``table_carry`` the table's front edge is 0.6 m ahead and
-the grasped pallet reaches about as far, so the forward walk drives it into
-the table (measured: 0.3 m asked, 0.02 m walked, the hands' load lost,
-internal-force growth 47): a walking carry needs a scene with room ahead
-(or a step back first), not done yet.
+In ``table_carry`` as shipped the table's front edge is 0.6 m ahead and the
+grasped pallet reaches about as far, so a forward walk drives it into the
+table (measured: 0.3 m asked, 0.02 m walked, the hands' load lost,
+internal-force growth 47); ``--room-ahead`` moves the table 5 m ahead
+(scene parameters ``table_x_m``, ``objects_x_m``) for a walking carry.
 
 ``bilateral_two_host`` needs root (network namespaces); ``teleop mode`` then
 runs inside the slave host's namespace. The distance is walked at the
@@ -69,13 +70,26 @@ WALK_START_S = INTENT_START_S + 8.5
 STEP_LENGTH_M = 0.1
 GAIT_PERIOD_S = 3.2
 MODES = ("plain", "task")
+#: The table (and what is on it) 5 m ahead: room for a walking carry (the grasp places
+#: the pallet between the hands wherever it was).
+ROOM_AHEAD = ('humanoid_sim.scene_parameters=["table_x_m=5.0", "objects_x_m=4.9"]',)
 TELEOP = REPO_ROOT / "bringup_scripts" / "teleop"
 
 
-def carry_sets(walk_steps: int = 1) -> list[str]:
+def object_mass_kg(name: str) -> float:
+    """Mass of a carried object of the ``table_carry`` scene (kg)."""
+    from sim.scene import load_scene
+
+    masses = {o.name: o.mass_kg for o in load_scene("table_carry").objects if o.role == "carry"}
+    if name not in masses:
+        raise ValueError(f"no carried object {name!r} in table_carry (known: {sorted(masses)})")
+    return float(masses[name])
+
+
+def carry_sets(walk_steps: int = 1, grasp_object: str = "pallet") -> list[str]:
     """``--set`` overrides of the carry run on bilateral_local / bilateral_two_host."""
     sets = [
-        "humanoid_sim.scene=table_carry", "humanoid_sim.grasp_object=pallet",
+        "humanoid_sim.scene=table_carry", f"humanoid_sim.grasp_object={grasp_object}",
         f"humanoid_sim.grasp_at_s={GRASP_AT_S}",
         f"operator_tracker.tracker.countdown_s={COUNTDOWN_S}",
         "tablis_sim.intent=carry", "tablis_sim.intent_repeat=false",
@@ -245,13 +259,16 @@ def _slave_netns(run_proc: subprocess.Popen, timeout_s: float) -> str | None:
 
 
 def run_carry_graph(mode: str, graph: str, out: Path, distance_m: float, link: str | None,
-                    domain_id: int, timeout_s: float = 7200.0) -> dict[str, Any]:  # fmt: skip
+                    domain_id: int, timeout_s: float = 7200.0,
+                    extra_sets: tuple[str, ...] = (),
+                    grasp_object: str = "pallet") -> dict[str, Any]:  # fmt: skip
     """One recorded carry run of ``mode`` (plain / task): :func:`carry_metrics` plus run info."""
-    bag = out / f"bag-{graph}-{mode}"
+    bag = out / f"bag-{graph}-{grasp_object}-{mode}"
     duration = duration_for(distance_m)
     cmd = [str(TELEOP), "run", "--graph", graph, "--duration", f"{duration:g}", "--record",
            str(bag), "--domain-id", str(domain_id), "--readiness-timeout", "300",
-           *carry_sets(steps_for(distance_m) if distance_m > 0 else 1)]  # fmt: skip
+           *carry_sets(steps_for(distance_m) if distance_m > 0 else 1, grasp_object),
+           *(a for x in extra_sets for a in ("--set", x))]  # fmt: skip
     if link:
         cmd += ["--link", link]
     wall = time.monotonic()
@@ -284,10 +301,11 @@ def run_carry_graph(mode: str, graph: str, out: Path, distance_m: float, link: s
             requester.terminate()
         answer = (requester.communicate(timeout=30)[0] or "").strip().splitlines()
         answer = answer[-1] if answer else ""
-    result: dict[str, Any] = {"mode": mode, "exit": code, "wall_s": time.monotonic() - wall,
-                              "set_mode": answer, "bag": str(bag)}  # fmt: skip
+    result: dict[str, Any] = {"mode": mode, "object": grasp_object, "exit": code,
+                              "wall_s": time.monotonic() - wall, "set_mode": answer,
+                              "bag": str(bag)}  # fmt: skip
     try:
-        result.update(carry_metrics(bag))
+        result.update(carry_metrics(bag, mass_kg=object_mass_kg(grasp_object)))
     except (ValueError, OSError) as exc:
         result["error"] = str(exc)
     return result
@@ -297,7 +315,7 @@ def format_row(graph: str, link: str | None, r: dict[str, Any]) -> str:
     """One table line."""
     # exit != 0: the orchestrator stopped the run early (e.g. its wall-time limit, 60 s per
     # sim s, on a loaded machine); the bag up to there is still measured.
-    head = f"{graph:18s} {link or '-':12s} {r['mode']:5s} {r['exit']:4d}"
+    head = f"{graph:18s} {link or '-':12s} {r['object']:6s} {r['mode']:5s} {r['exit']:4d}"
     if "error" in r:
         return f"{head} {r['error']}"
     on = "-" if r["dual_arm_on_s"] is None else f"{r['dual_arm_on_s']:.2f}"
@@ -318,20 +336,28 @@ def main(argv: list[str] | None = None) -> int:
                    help="bilateral_local (default) and/or bilateral_two_host (root)")  # fmt: skip
     p.add_argument("--link", default="interference", help="link profile of bilateral_two_host")
     p.add_argument("--out", type=Path, help="run directory (default runs/bilateral_carry-<time>)")
+    p.add_argument("--object", default="pallet", choices=("pallet", "basket", "truss"),
+                   help="what to grasp: 7 kg pallet, 2.5 kg basket, 6.5 kg truss")  # fmt: skip
+    p.add_argument("--room-ahead", action="store_true",
+                   help="move the table 5 m ahead (a walking carry; ROOM_AHEAD)")  # fmt: skip
+    p.add_argument("--set", action="append", default=[], metavar="NODE.PARAM=VALUE",
+                   help="extra teleop run --set for every run (repeatable)")  # fmt: skip
     a = p.parse_args(argv)
     graphs = a.graphs or ["bilateral_local"]
     out = a.out or REPO_ROOT / "runs" / time.strftime("bilateral_carry-%Y%m%d-%H%M%S")
     out.mkdir(parents=True, exist_ok=True)
     columns = ("dual on", "load N", "mean N", "std N", "peak N", "growth", "lift cm", "walk m",
                "end s", "wall s")  # fmt: skip
-    header = f"{'graph':18s} {'link':12s} {'mode':5s} exit fall drop " + " ".join(
+    header = f"{'graph':18s} {'link':12s} {'object':6s} {'mode':5s} exit fall drop " + " ".join(
         f"{c:>7s}" for c in columns)  # fmt: skip
     rows = []
     for k, graph in enumerate(graphs):
         link = a.link if graph.endswith("two_host") else None
         for j, mode in enumerate(a.modes):
             domain = 1 + (os.getpid() + 7 * k + j) % 100
-            r = run_carry_graph(mode, graph, out, a.distance_m, link, domain)
+            extra = (*(ROOM_AHEAD if a.room_ahead else ()), *a.set)
+            r = run_carry_graph(mode, graph, out, a.distance_m, link, domain, extra_sets=extra,
+                                grasp_object=a.object)  # fmt: skip
             rows.append(format_row(graph, link, r))
             print(rows[-1], f"({r['set_mode']})" if r["set_mode"] else "", flush=True)
     print(header)
