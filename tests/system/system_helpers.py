@@ -81,3 +81,25 @@ class OutputReader:
 requires_root = pytest.mark.skipif(
     os.geteuid() != 0, reason="needs root (CAP_NET_ADMIN) for network namespaces"
 )
+
+
+def run_local_recorded(bag, sim_s: str, sets) -> tuple:
+    """Run bilateral_local for ``sim_s`` s of sim time from readiness, recorded to ``bag``.
+
+    ``sets``: ``--set`` overrides. Returns the recording with the slave's FK attached and
+    the run's stdout; fails with the run's output if it did not finish.
+    """
+    from tablis_teleop.analysis.metrics import attach_motion
+    from tablis_teleop.analysis.recording import load_recording
+    from tablis_teleop.core.kinematics.robot_model import load_robot
+
+    args = [a for s in sets for a in ("--set", s)]
+    result = run_teleop("run", "--graph", "bilateral_local", "--duration", sim_s,
+                        "--record", str(bag), "--readiness-timeout", "300", *args,
+                        timeout_s=1700)  # fmt: skip
+    assert result.returncode == 0, result.stdout[-5000:] + result.stderr
+    assert "s of sim time reached" in result.stdout, result.stdout[-3000:]
+    rec = load_recording(bag)
+    attach_motion(rec, load_robot("talos"))
+    assert rec.motion is not None, rec.motion_reason
+    return rec, result.stdout

@@ -55,14 +55,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from system_helpers import run_teleop
+from system_helpers import run_local_recorded
 
 from sim.scene import load_scene
 from sim.world import HumanoidWorld, WorldConfig
 from tablis_teleop.analysis.bags import read_topics
-from tablis_teleop.analysis.metrics import attach_motion, falls_metrics
-from tablis_teleop.analysis.recording import Recording, load_recording
-from tablis_teleop.core.kinematics.robot_model import load_robot
+from tablis_teleop.analysis.metrics import falls_metrics
+from tablis_teleop.analysis.recording import Recording
 
 pytestmark = [pytest.mark.slow]
 
@@ -98,16 +97,7 @@ def chair_footprint(
 
 def run_housework(bag, *extra_sets: str) -> tuple[Recording, str]:
     """bilateral_local in the chair_box scene, SIM_S s of sim time from readiness; with FK."""
-    sets = [a for s in (*SETS, *extra_sets) for a in ("--set", s)]
-    result = run_teleop("run", "--graph", "bilateral_local", "--duration", SIM_S,
-                        "--record", str(bag), "--readiness-timeout", "300", *sets,
-                        timeout_s=1700)  # fmt: skip
-    assert result.returncode == 0, result.stdout[-5000:] + result.stderr
-    assert "s of sim time reached" in result.stdout, result.stdout[-3000:]
-    rec = load_recording(bag)
-    attach_motion(rec, load_robot("talos"))
-    assert rec.motion is not None, rec.motion_reason
-    return rec, result.stdout
+    return run_local_recorded(bag, SIM_S, (*SETS, *extra_sets))
 
 
 def _mean(x: np.ndarray, n: int) -> np.ndarray:

@@ -14,8 +14,9 @@ feedback (``off``). "hold std" is the spread of |f| over the steady press
 (0.5 s after the onset to 0.4 s before the release): the hard block's
 contact chatter, which a 1-10 Hz band misses. The share of humanoid_sim
 steps taken on a command timeout is printed: lockstep is exact only when
-it is 0 (a loaded machine makes the sim step on without the stabilizer's
-command; ``--set humanoid_sim.command_timeout_s=1.0`` waits longer).
+it is 0 (a loaded machine can make the sim step on without the
+stabilizer's command; ``humanoid_sim.command_timeout_s``, 0.5 s by
+default, is how long it waits).
 
 Thesis 5.4, Fig 5.10-5.11. Run: ``teleop bench bilateral_contact [--out DIR | --bags DIR]``.
 """
@@ -200,8 +201,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             procs[name] = start_run(root / name, (*ALL_RUNS[name], *args.set), d, env)
             if args.serial and not _finished(name, procs[name]):
                 return 1
-        if not args.serial and not all(_finished(n, p) for n, p in procs.items()):
-            return 1
+        if not args.serial:
+            finished = [_finished(n, p) for n, p in procs.items()]  # wait for every run
+            if not all(finished):
+                return 1
         print(
             f"two runs of {SIM_S:g} s sim in {time.monotonic() - wall:.0f} s wall; bags in {root}"
         )
