@@ -114,6 +114,7 @@ def _targets_to_msg(d: ct.WholeBodyTargets) -> tm.WholeBodyTargets:
     msg.right_foot_force_n = float(d.right_foot_force_n)
     msg.left_contact_intent = int(d.left_contact_intent)
     msg.right_contact_intent = int(d.right_contact_intent)
+    msg.held_s = float(d.held_s)
     return msg
 
 
@@ -127,6 +128,7 @@ def _targets_from_msg(m: tm.WholeBodyTargets) -> ct.WholeBodyTargets:
         left_contact_intent=ct.ContactIntent(m.left_contact_intent),
         right_contact_intent=ct.ContactIntent(m.right_contact_intent),
         trace=trace_from_msg(m.trace),
+        held_s=m.held_s,
         **poses,
     )
 

@@ -19,3 +19,6 @@ float64 left_foot_force_n          # operator's vertical sole force, left (N, >=
 float64 right_foot_force_n         # operator's vertical sole force, right (N, >= 0)
 uint8 left_contact_intent          # CONTACT_* constant
 uint8 right_contact_intent         # CONTACT_* constant
+float64 held_s                     # operator input lost this long: the targets are held (s, >= 0;
+                                   # 0 while following). balance_assist takes its safe stance
+                                   # once it exceeds balance.input_timeout_s

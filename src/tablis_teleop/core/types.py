@@ -109,6 +109,7 @@ class WholeBodyTargets:
     left_contact_intent: ContactIntent = ContactIntent.UNKNOWN
     right_contact_intent: ContactIntent = ContactIntent.UNKNOWN
     trace: tuple[StageStamp, ...] = ()
+    held_s: float = 0.0  # operator input lost this long, targets held (0 while following)
 
     POSE_FIELDS = ("com", "head", "left_hand", "right_hand", "left_foot", "right_foot")
 
@@ -116,7 +117,7 @@ class WholeBodyTargets:
         """Return self, or raise :class:`InputRejected` on the first unusable field."""
         for name in self.POSE_FIELDS:
             getattr(self, name).validated(name)
-        for name in ("left_foot_force_n", "right_foot_force_n"):
+        for name in ("left_foot_force_n", "right_foot_force_n", "held_s"):
             value = getattr(self, name)
             if not np.isfinite(value) or value < 0.0:
                 raise InputRejected(name, value, "must be finite and >= 0")

@@ -24,8 +24,7 @@ replay_topic, robot (its initial pose is where retargeting starts), rate_hz,
 status_rate_hz, ``tablis.*`` (:class:`TablisSourceConfig`: waist_height_m,
 head_above_waist_m, com_max_speed_mps) and ``tracker.*`` (:class:`TrackerConfig`: scale,
 countdown_s, blend_s, input_timeout_s, teleport_distance_m,
-max_tracker_speed_mps, swap_guard, swap_margin_m, lift_force_n, land_force_n,
-hold_centre_after_s, hold_centre_s).
+max_tracker_speed_mps, swap_guard, swap_margin_m, lift_force_n, land_force_n).
 
 Timing: with ``use_sim_time`` (lockstep) exactly one sample per control
 period (``1/rate_hz`` of sim time, periods at whole multiples of it): the
@@ -42,8 +41,9 @@ is not followed, and a master stream that stops is a dropout.
 Bad input (the tracker core): non-finite or non-unit poses, negative forces
 and trackers jumping > 0.3 m are rejected (counted, throttled warning) and
 the last targets repeated; no valid input for > input_timeout_s holds the
-targets with both feet's intent LANDED (status ``dropout``), the COM moving
-to the middle of the feet once the dropout lasts > hold_centre_after_s; a crossed
+targets with both feet's intent LANDED (status ``dropout``) and their
+``held_s`` counting the dropout (balance_assist takes its safe stance between
+the robot's feet once it passes the assist's input timeout); a crossed
 left/right pair is swapped back. A bad scenario or recording is a
 configuration error at start (exit 2) naming the file and line or record.
 

@@ -36,7 +36,9 @@ rises.
 Operator input missing: the caller calls :meth:`BalanceAssist.step_without_input`
 each cycle; within ``input_timeout_s`` the last sample is held, after it the
 COM returns to the middle of the two feet and both feet land (latched until
-the operator stands on them again).
+the operator stands on them again). Targets that say they are held
+(``WholeBodyTargets.held_s``, the tracker's dropout) longer than
+``input_timeout_s`` get the same safe stance.
 
 Types: operator and assisted targets are :class:`~tablis_teleop.core.types.WholeBodyTargets`
 (the same message travels operator_tracker → balance_assist → ik_smoother);
@@ -456,6 +458,7 @@ def _unpack(targets: WholeBodyTargets) -> _Input:
         flat = [_floats(p.position_m) for p in poses]
         quats_raw = [_floats(p.quaternion_xyzw) for p in poses]
         forces = (float(targets.right_foot_force_n), float(targets.left_foot_force_n))
+        held_s = float(targets.held_s)
         intents = (
             ContactIntent(targets.right_contact_intent),
             ContactIntent(targets.left_contact_intent),
@@ -478,6 +481,7 @@ def _unpack(targets: WholeBodyTargets) -> _Input:
             positions.append((p[0], p[1], p[2]))
             quats.append((q[0] / norm, q[1] / norm, q[2] / norm, q[3] / norm))
     ok = ok and all(math.isfinite(f) and f >= 0.0 for f in forces)
+    ok = ok and math.isfinite(held_s) and held_s >= 0.0
     if not ok:
         targets.validated()  # raises with the field named
         raise InputRejected("operator_targets", None, "pose arrays have the wrong size")
@@ -745,8 +749,12 @@ class BalanceAssist:
             self._initialise(sample, measured_contacts)
         self._last_input = sample
         self._last_input_t_s = float(t_s)
+        # Targets the tracker holds for lack of operator input count like no input: the
+        # same safe stance, centred between the robot's feet (the tracker only knows the
+        # operator's, which differ after a stop mid-swing).
+        held = float(operator_targets.held_s) > self.config.input_timeout_s
         return self._cycle(
-            float(t_s), dt, sample, smoothed_zmp_ref, measured_zmp, measured_contacts, False
+            float(t_s), dt, sample, smoothed_zmp_ref, measured_zmp, measured_contacts, held
         )
 
     def step_without_input(
@@ -1175,6 +1183,7 @@ class BalanceAssist:
             left_contact_intent=landed if contact[LEFT] else up,
             right_contact_intent=landed if contact[RIGHT] else up,
             trace=source.trace,
+            held_s=source.held_s,
         )
 
 

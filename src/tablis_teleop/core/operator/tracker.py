@@ -46,14 +46,14 @@ Phases (``TrackerPhase``):
 
 **Dropout**: no accepted sample for more than ``input_timeout_s`` (0.1 s).
 The last targets are held with both contact intents LANDED — the operator's
-intent is unknown, and both feet on the floor is the safe one (the balance
-assist then lands a lifted foot). A dropout longer than
-``hold_centre_after_s`` (0.5 s: a lost link or a stopped master, not a
-tracker glitch) also moves the held COM target, over ``hold_centre_s``
-(smoothstep), to the middle of the two held feet in the floor plane: the
-safe double-support posture, weight on both feet, rather than a COM left
-over the foot that was the stance foot when the input stopped. When valid
-input returns, following resumes blended from the held targets. Rejected samples never reach the
+intent is unknown, and both feet on the floor is the safe one — and the
+targets say for how long (``WholeBodyTargets.held_s``, the time since the
+last accepted sample; 0 while following). The safe posture itself is the
+balance assist's: once ``held_s`` passes its input timeout it centres the
+COM between the *robot's* feet and lands them (the tracker cannot: it knows
+the operator's feet, and after a stop mid-swing the operator's held swing
+foot is not where the robot's foot is). When valid input returns, following
+resumes blended from the held targets. Rejected samples never reach the
 output: the previous targets are repeated.
 
 Outside SYNC (WAITING, COUNTDOWN, IDLE, HOLD) both intents are LANDED too,
@@ -130,15 +130,6 @@ class TrackerConfig:
     )
     land_force_n: float = param(
         50.0, "operator foot landed above this sole force (N)", lo=0.0, hi=5000.0
-    )
-    hold_centre_after_s: float = param(
-        0.5,
-        "a dropout this long also centres the held COM between the held feet (s)",
-        lo=0.0,
-        hi=600.0,
-    )
-    hold_centre_s: float = param(
-        1.0, "time to move the held COM to the feet's middle (s)", lo=0.0, hi=60.0
     )
 
     def __post_init__(self) -> None:
@@ -332,8 +323,6 @@ class OperatorTracker:
         self._blend_from = self._output
         self._blend_start_s = -math.inf
         self._held = False
-        self._hold_start_s = 0.0
-        self._hold_pose = self._output
         self._hands_swapped = False
         self._feet_swapped = False
         self._rejected = dict.fromkeys(REJECTION_KINDS, 0)
@@ -375,7 +364,7 @@ class OperatorTracker:
         dropout = age_s > self.config.input_timeout_s
         remaining_s, ratio, following = self._advance(t_s, dropout)
         return TrackerOutput(
-            targets=self._targets(following),
+            targets=self._targets(following, age_s if dropout and math.isfinite(age_s) else 0.0),
             phase=self.phase,
             countdown_remaining_s=remaining_s,
             blend_ratio=ratio,
@@ -515,11 +504,7 @@ class OperatorTracker:
             self._start_blend(t_s)
             ratio = self._ratio(t_s)
         if dropout:
-            if not self._held:
-                self._held = True
-                self._hold_start_s = t_s
-                self._hold_pose = self._output
-            self._output = self._centred_hold(t_s)
+            self._held = True
             return 0.0, ratio, False
         if self._held:
             self._held = False
@@ -529,19 +514,7 @@ class OperatorTracker:
         self._output = blend_poses(self._blend_from, live, ratio)
         return remaining_s, ratio, True
 
-    def _centred_hold(self, t_s: float) -> Vec:
-        """The held targets, the COM moved towards the held feet's middle (module docstring)."""
-        c = self.config
-        late_s = t_s - self._hold_start_s - c.hold_centre_after_s
-        if late_s <= 0.0:
-            return self._hold_pose
-        u = 1.0 if c.hold_centre_s <= 0.0 else _smoothstep(late_s / c.hold_centre_s)
-        out = self._hold_pose.copy()
-        middle = 0.5 * (out[LEFT_FOOT, :2] + out[RIGHT_FOOT, :2])
-        out[WAIST, :2] += u * (middle - out[WAIST, :2])
-        return out
-
-    def _targets(self, live_intent: bool) -> WholeBodyTargets:
+    def _targets(self, live_intent: bool, held_s: float) -> WholeBodyTargets:
         rows = self._output
         latest = self._latest
         forces = (
@@ -568,4 +541,5 @@ class OperatorTracker:
             right_foot_force_n=forces[1],
             left_contact_intent=intents[0],
             right_contact_intent=intents[1],
+            held_s=held_s,
         )

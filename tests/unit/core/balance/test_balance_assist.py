@@ -192,6 +192,49 @@ def test_input_timeout_returns_com_to_the_middle_and_lands_both_feet():
     assert np.linalg.norm(out.com.position_m - before) < 1e-3
 
 
+def _held_after_a_stop_mid_swing(held: bool):
+    """Operator over the left foot, right foot up and ahead; then the tracker holds that."""
+    assist = BalanceAssist()
+    standing(assist, 250)
+    t = 250 * DT
+    over_left = make_targets((0.0, 0.1, 0.9), (0.1, -0.1, 0.1), (0.0, 0.1, 0.0), right_force_n=0.0)
+    for _ in range(750):
+        t += DT
+        out, state = assist.step(t, DT, over_left, None)
+    assert state.foot_modes[0] != FootMode.SUPPORT  # the right foot is in the air
+    for k in range(2000):  # 4 s of held targets, both intents LANDED (the tracker's hold)
+        t += DT
+        targets = dataclasses.replace(
+            over_left,
+            right_contact_intent=ContactIntent.LANDED,
+            left_contact_intent=ContactIntent.LANDED,
+            held_s=(0.1 + k * DT) if held else 0.0,
+        )
+        out, state = assist.step(t, DT, targets, None)
+    return out, state
+
+
+def test_targets_held_past_the_timeout_get_the_safe_stance_between_the_robots_feet():
+    out, state = _held_after_a_stop_mid_swing(held=True)
+    assert state.input_timed_out and state.counters.timed_out > 0
+    assert state.foot_modes == (FootMode.SUPPORT, FootMode.SUPPORT)
+    assert max(state.foot_height_m) == pytest.approx(0.0, abs=1e-9)
+    middle = 0.5 * (out.right_foot.position_m[:2] + out.left_foot.position_m[:2])
+    np.testing.assert_allclose(out.com.position_m[:2], middle, atol=0.02)
+    # Control: the same targets not marked as held keep the COM over the left foot.
+    out, state = _held_after_a_stop_mid_swing(held=False)
+    assert not state.input_timed_out
+    assert out.com.position_m[1] > out.left_foot.position_m[1] - 0.04
+
+
+def test_held_targets_with_a_bad_hold_time_are_rejected():
+    assist = BalanceAssist()
+    standing(assist, 10)
+    for bad in (math.nan, -1.0, math.inf):
+        with pytest.raises(InputRejected, match="held_s"):
+            assist.step(0.1, DT, dataclasses.replace(STAND, held_s=bad), None)
+
+
 def test_unknown_terrain_mode_lands_slower():
     def landing_time(unknown):
         assist = BalanceAssist(BalanceConfig(unknown_terrain_mode=unknown))

@@ -251,8 +251,10 @@ def test_dropout_of_half_a_second_holds_then_resumes_smoothly():
     assert stalled[-1].dropout and not stalled[-1].accepted
 
 
-def test_a_long_dropout_centres_the_held_com_between_the_held_feet():
-    # A lost link while the operator stood on its left foot, COM over it, the right lifted.
+def test_a_dropout_holds_every_target_and_says_for_how_long():
+    # A lost link while the operator stood on its left foot, COM over it, the right lifted:
+    # the tracker holds all targets exactly and counts the dropout in held_s; the safe
+    # posture (COM between the robot's feet) is the balance assist's, which knows them.
     tracker = _tracker(countdown_s=0.0, blend_s=0.3)
     over_left = {WAIST: [0.0, 0.1, 0.0], RIGHT_FOOT: [0.05, 0.0, 0.05]}
 
@@ -260,23 +262,22 @@ def test_a_long_dropout_centres_the_held_com_between_the_held_feet():
         return _sample(t, over_left, forces=(686, 0)) if t > 0.05 else _sample(t)
 
     outs = _run(tracker, 0.0, 1.0, on_left)
+    assert all(o.targets.held_s == 0.0 for o in outs)  # following: not held
     before = _rows(outs[-1])
     gap = _run(tracker, 1.0, 3.5, lambda t: None)
     rows = np.array([_rows(o) for o in gap])
-    # The first 0.5 s of the dropout are held exactly (a tracker glitch is not a lost link).
-    early = slice(0, round((0.1 + 0.5) / DT_S) - 1)
-    assert np.array_equal(rows[early], np.broadcast_to(before, rows[early].shape))
-    # Then only the COM moves, smoothly, to the middle of the held feet, and stays there.
-    others = [i for i in range(len(FIELDS)) if i != WAIST]
-    assert np.array_equal(rows[:, others], np.broadcast_to(before[others], rows[:, others].shape))
-    middle = 0.5 * (before[LEFT_FOOT, :2] + before[RIGHT_FOOT, :2])
-    assert np.abs(before[WAIST, :2] - middle).max() > 0.05  # it had somewhere to go
-    np.testing.assert_allclose(rows[-1, WAIST, :2], middle, atol=1e-12)
-    assert rows[-1, WAIST, 2] == before[WAIST, 2]  # height kept
-    assert _max_step_m(gap) < 0.2 * DT_S  # < 0.2 m/s (smoothstep over 1 s)
+    assert np.array_equal(rows, np.broadcast_to(before, rows.shape))
+    held = np.array([o.targets.held_s for o in gap])
+    ages = np.array([o.input_age_s for o in gap])
+    dropout = np.array([o.dropout for o in gap])
+    assert dropout[-1] and not dropout[0]
+    np.testing.assert_array_equal(held[dropout], ages[dropout])  # the time since the last sample
+    assert np.all(held[~dropout] == 0.0)
+    assert held[-1] == pytest.approx(3.5 - DT_S - (1.0 - DT_S), abs=DT_S)
     assert gap[-1].targets.right_contact_intent == ContactIntent.LANDED
-    # Input back: following resumes blended from the centred hold.
+    # Input back: following resumes blended from the hold, and held_s is 0 again.
     back = _run(tracker, 3.5, 4.0, on_left)
+    assert back[0].targets.held_s == 0.0
     assert _max_step_m([gap[-1], *back]) < 0.8 * DT_S
     np.testing.assert_allclose(_rows(back[-1]), before, atol=1e-9)
 
