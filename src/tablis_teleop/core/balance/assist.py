@@ -1088,7 +1088,14 @@ class BalanceAssist:
         self._extended_dcm_xy = ext_dcm
         self._last_t_s = t_s
 
-        if cfg.limbs_follow_com and not timed_out:
+        if cfg.limbs_follow_com and timed_out:
+            # The safe stance holds the hands where they were and moves the COM under them;
+            # the high-pass input follows, so the hands do not jump by that move on return.
+            operator_com = sample.positions[_COM]
+            self._limb_shift_raw = np.array(
+                [result.com_m[0] - operator_com[0], result.com_m[1] - operator_com[1]]
+            )
+        elif cfg.limbs_follow_com:
             # Hands and head ride on the assisted torso: the operator's torso displacement the
             # COM limit removed is removed from them too (horizontal part; the height clamp is
             # a workspace limit the hands may reach past). Without it, hands carried by a

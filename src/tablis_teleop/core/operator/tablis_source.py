@@ -19,7 +19,8 @@ polls (:meth:`TablisSource.sample`), an
   the operator's displacements, and the master's feet are further apart
   than the robot's, so across the walking direction (the odometry's axes)
   the COM goes only ``support_lateral_ratio`` of the way from the feet's
-  middle to the stance foot (robot half stance width / (tracker scale ×
+  middle (at the last double support, so a swing foot stepping sideways
+  does not drag it) to the stance foot (robot half stance width / (tracker scale ×
   master half stance width); TALOS on TABLIS: 0.085 / (0.96 × 0.17) ≈ 0.52). The goal jumps by
   half the step width when a foot lifts or lands; the raw target follows
   it at most at ``com_max_speed_mps`` (master sim time), so the sample does
@@ -94,13 +95,25 @@ class TablisSourceConfig:
     )  # fmt: skip
 
 
-def com_goal_xy(state: MasterState, previous_xy: Vec | None, lateral_ratio: float = 1.0) -> Vec:
+def com_goal_xy(
+    state: MasterState,
+    previous_xy: Vec | None,
+    lateral_ratio: float = 1.0,
+    stance_mid_xy: Vec | None = None,
+) -> Vec:
     """Floor-plane COM goal: mid-feet (double support), stance foot (single), else held.
 
     With both feet in the air and no previous target, the mid-feet point. In
     single support the goal is ``mid + R (d_forward, lateral_ratio d_lateral)``
-    with ``d`` the stance foot's offset from the middle in the odometry's
-    axes (``R`` its yaw).
+    with ``d`` the stance foot's offset from ``mid`` in the odometry's axes
+    (``R`` its yaw), where ``mid`` is ``stance_mid_xy`` — the middle of the
+    feet when both were last down — if given, else the current middle. With
+    the last double-support middle the goal stays over the stance foot
+    wherever the swing foot goes: a swing foot stepping sideways would
+    otherwise drag the current middle, and the COM goal with it, off the
+    stance foot (house work: a 0.13 m side step pulled the robot's COM 3 cm
+    inboard of its stance sole, and the measured ZMP forced the swing foot
+    down).
     """
     left = state.poses_world[_LEFT_FOOT_LIMB].position_m[:2]
     right = state.poses_world[_RIGHT_FOOT_LIMB].position_m[:2]
@@ -108,12 +121,13 @@ def com_goal_xy(state: MasterState, previous_xy: Vec | None, lateral_ratio: floa
     left_down, right_down = (bool(c) for c in state.foot_contact)
     if left_down != right_down:
         stance = left if left_down else right
+        ref = mid if stance_mid_xy is None else stance_mid_xy
         yaw = yaw_from_quat(state.odometry.quaternion_xyzw)
         c, s = math.cos(yaw), math.sin(yaw)
-        d = stance - mid
+        d = stance - ref
         forward, lateral = c * d[0] + s * d[1], -s * d[0] + c * d[1]
         lateral *= lateral_ratio
-        return mid + np.array([c * forward - s * lateral, s * forward + c * lateral])
+        return ref + np.array([c * forward - s * lateral, s * forward + c * lateral])
     if not left_down and not right_down and previous_xy is not None:
         return previous_xy.copy()
     return mid
@@ -161,6 +175,7 @@ class TablisSource(OperatorSource):
         self._converted_stamp_ns: int | None = None
         self._sample: OperatorSample | None = None
         self._com_xy: Vec | None = None
+        self._stance_mid_xy: Vec | None = None  # mid-feet at the last double support
         self._anchor_yaw_rad = 0.0  # re-anchoring after master restarts (module docstring)
         self._anchor_xy = np.zeros(2)
         self._last_raw: MasterState | None = None
@@ -175,7 +190,7 @@ class TablisSource(OperatorSource):
         self._latest = None
         self._converted_stamp_ns = None
         self._sample = None
-        self._com_xy = None
+        self._com_xy = self._stance_mid_xy = None
         self._anchor_yaw_rad, self._anchor_xy = 0.0, np.zeros(2)
         self._last_raw = self._last_anchored = None
 
@@ -220,6 +235,7 @@ class TablisSource(OperatorSource):
     def _reanchor(self, state: MasterState) -> None:
         """Place the restarted master's frame where the last state left the feet."""
         self.restarts += 1
+        self._stance_mid_xy = None
         if self._last_anchored is None:
             return
         last_mid, last_yaw = feet_frame(self._last_anchored)
@@ -233,7 +249,11 @@ class TablisSource(OperatorSource):
 
     def _convert(self, t_s: float, state: MasterState, dt_s: float) -> OperatorSample:
         c = self.config
-        goal = com_goal_xy(state, self._com_xy, c.support_lateral_ratio)
+        if all(state.foot_contact):
+            mid, _ = feet_frame(state)
+            if np.isfinite(mid).all():
+                self._stance_mid_xy = mid
+        goal = com_goal_xy(state, self._com_xy, c.support_lateral_ratio, self._stance_mid_xy)
         if not np.isfinite(goal).all():
             # Bad feet: the tracker rejects this sample (its foot rows are not finite);
             # the COM target must not take the NaN into the next samples.

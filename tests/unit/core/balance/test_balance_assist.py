@@ -211,18 +211,27 @@ def _held_after_a_stop_mid_swing(held: bool):
             held_s=(0.1 + k * DT) if held else 0.0,
         )
         out, state = assist.step(t, DT, targets, None)
-    return out, state
+    return assist, t, out, state
 
 
 def test_targets_held_past_the_timeout_get_the_safe_stance_between_the_robots_feet():
-    out, state = _held_after_a_stop_mid_swing(held=True)
+    assist, t, out, state = _held_after_a_stop_mid_swing(held=True)
     assert state.input_timed_out and state.counters.timed_out > 0
     assert state.foot_modes == (FootMode.SUPPORT, FootMode.SUPPORT)
     assert max(state.foot_height_m) == pytest.approx(0.0, abs=1e-9)
     middle = 0.5 * (out.right_foot.position_m[:2] + out.left_foot.position_m[:2])
     np.testing.assert_allclose(out.com.position_m[:2], middle, atol=0.02)
+    # The operator is back (the same pose, no longer held): no jump of the COM or the hands.
+    back = make_targets((0.0, 0.1, 0.9), (0.1, -0.1, 0.0), (0.0, 0.1, 0.0))  # right foot down
+    for k in range(1, 6):
+        previous = out
+        out, state = assist.step(t + k * DT, DT, back, None)
+        assert not state.input_timed_out
+        for limb in ("com", "right_hand", "left_hand", "head"):
+            step = getattr(out, limb).position_m - getattr(previous, limb).position_m
+            assert np.linalg.norm(step) < 1e-3, (limb, k, step)
     # Control: the same targets not marked as held keep the COM over the left foot.
-    out, state = _held_after_a_stop_mid_swing(held=False)
+    _, _, out, state = _held_after_a_stop_mid_swing(held=False)
     assert not state.input_timed_out
     assert out.com.position_m[1] > out.left_foot.position_m[1] - 0.04
 

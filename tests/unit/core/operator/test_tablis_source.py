@@ -101,6 +101,29 @@ def test_single_support_moves_over_the_stance_foot_at_the_speed_limit():
     assert source.sample(0.401).poses[WAIST, 1] == pytest.approx(HALF_WIDTH_M)
 
 
+def test_a_sideways_swing_does_not_drag_the_com_goal_off_the_stance_foot():
+    # Double support, then the left foot lifts and swings 0.13 m outward (house work).
+    source = TablisSource(TablisSourceConfig(com_max_speed_mps=1.0, support_lateral_ratio=0.5))
+    source.push(master_state(0))
+    source.sample(0.0)
+    waist_y = []
+    for k in range(1, 601):
+        outward_m = 0.13 * min(k / 300, 1.0)
+        state = master_state(k * STEP_NS, contact=(False, True), force_n=(0.0, 300.0),
+                             left_foot_m=(0.0, HALF_WIDTH_M + outward_m, 0.05))  # fmt: skip
+        source.push(state)
+        waist_y.append(source.sample(k * 0.001).poses[WAIST, 1])
+    # Half way from the double-support middle to the stance foot, as before the swing
+    # (from the current middle, 0.065 m, it would be dragged to -0.0175 m).
+    assert waist_y[-1] == pytest.approx(-0.5 * HALF_WIDTH_M)
+    # The swing foot lands out there: the middle of the new stance is the goal.
+    source.push(master_state(601 * STEP_NS, left_foot_m=(0.0, HALF_WIDTH_M + 0.13, 0.0)))
+    for k in range(602, 800):
+        source.push(master_state(k * STEP_NS, left_foot_m=(0.0, HALF_WIDTH_M + 0.13, 0.0)))
+        last = source.sample(k * 0.001)
+    assert last.poses[WAIST, 1] == pytest.approx(0.065)
+
+
 def test_com_goal_and_step_helpers():
     left_only = master_state(0, contact=(True, False))
     np.testing.assert_allclose(com_goal_xy(left_only, None), [0.0, HALF_WIDTH_M])
@@ -115,6 +138,10 @@ def test_com_goal_and_step_helpers():
     turned = master_state(0, contact=(True, False), yaw_rad=np.pi / 2,
                           left_foot_m=(-0.1, 0.0, 0.0), right_foot_m=(0.1, 0.0, 0.0))  # fmt: skip
     np.testing.assert_allclose(com_goal_xy(turned, None, 0.5), [-0.05, 0.0], atol=1e-12)
+    # Single support measured from a given double-support middle, not the current one.
+    wide = master_state(0, contact=(False, True), left_foot_m=(0.0, 0.3, 0.05))
+    np.testing.assert_allclose(com_goal_xy(wide, None, 0.5), [0.0, 0.0], atol=1e-12)  # mid y 0.1
+    np.testing.assert_allclose(com_goal_xy(wide, None, 0.5, np.zeros(2)), [0.0, -0.05])
     np.testing.assert_allclose(step_toward(np.zeros(2), np.array([3.0, 4.0]), 1.0), [0.6, 0.8])
     np.testing.assert_allclose(step_toward(np.zeros(2), np.array([0.3, 0.4]), 1.0), [0.3, 0.4])
 
