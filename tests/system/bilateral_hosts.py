@@ -20,10 +20,15 @@ _SIM_RE = re.compile(r"\[humanoid_sim\].*\bsim (\d+(?:\.\d+)?) s in ")
 
 
 def start_host(net: EmulatedHosts, host: str, *args: str) -> OutputReader:
-    """``teleop run --graph bilateral_two_host --only-host HOST`` inside HOST's namespace."""
+    """``teleop run --graph bilateral_two_host --only-host HOST`` inside HOST's namespace.
+
+    The peer wait is 300 s, not the CLI's 30 s: on a loaded machine the other host's
+    orchestrator took longer than 30 s to come up (an outage test failed so).
+    """
     proc = subprocess.Popen(
         [*net.exec_prefix(host), str(TELEOP), "run", "--graph", "bilateral_two_host",
-         "--only-host", host, "--duration", "0", "--readiness-timeout", "300", *SETS, *args],
+         "--only-host", host, "--duration", "0", "--readiness-timeout", "300",
+         "--peer-timeout", "300", *SETS, *args],
         env=teleop_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
         stdin=subprocess.DEVNULL,
     )  # fmt: skip

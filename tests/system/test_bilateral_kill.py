@@ -27,15 +27,13 @@ from tablis_teleop.orchestrator.netns import EmulatedHosts
 
 pytestmark = [pytest.mark.slow, pytest.mark.netns, requires_root]
 
-# The master is stopped while its operator stands, both feet down, after a
-# two-step walk. A stop mid-swing is a known defect, not covered here: in a CI
-# run (session 4) the master stopped with the operator's right foot in the air
-# 8 cm ahead of where the slave's (locked, landed) right foot stood; the held
-# COM was centred between the operator's feet, not the robot's, the robot
-# rocked through the hold, and after the restart the operator's foot landed
-# ahead of the robot's locked one and it fell (16.1 s). The fix belongs in
-# balance_assist (centre on the assisted feet during a dropout).
-WALK = ("--set", "tablis_sim.walk_steps=2", "--set", "tablis_sim.intent_repeat=false")
+# The master is stopped while its operator walks, in whatever gait phase the
+# wall clock hits (often mid-swing, the operator's swing foot in the air ahead
+# of the robot's). The slave's safe stance is the balance assist's: the
+# tracker's held targets carry held_s, and past the assist's input timeout it
+# lands the robot's feet where they are and centres the COM between them. (A
+# CI run of session 4 fell here at 16.1 s when the tracker centred the COM
+# between the *operator's* held feet instead.)
 
 
 @pytest.mark.timeout(3000)  # ~8 min on an idle machine: three phases of lockstep sim
@@ -44,19 +42,17 @@ def test_a_stopped_side_leaves_the_other_safe_and_a_restart_resumes(tmp_path):
     master2 = None
     with EmulatedHosts("bk1", HOSTS, profile, seed=0) as net:
         slave = start_host(net, "slave", "--record", str(tmp_path / "slave_bag"))
-        master = start_host(net, "master", "--record", str(tmp_path / "master_bag1"), *WALK)
+        master = start_host(net, "master", "--record", str(tmp_path / "master_bag1"))
         try:
             slave.wait_for("phase sync", 900)
-            # The master walks its two steps and stands (intent time 5.2 s after its
-            # 3 s start; the master has run >= the 1.5 s countdown at the slave's sync).
-            wait_sim(slave, slave_sim_s(slave) + 8.0, 900)
+            wait_sim(slave, slave_sim_s(slave) + 5.0, 900)  # the master walks
             # 1. The master side stops: the slave holds.
             assert stop(master) == 0, master.text()[-4000:]
             slave.wait_for("operator input lost: holding", 300)
             held_at_s = slave_sim_s(slave)
             wait_sim(slave, held_at_s + 3.0, 600)
             # 2. The master side starts again: the slave resumes.
-            master2 = start_host(net, "master", "--record", str(tmp_path / "master_bag2"), *WALK)
+            master2 = start_host(net, "master", "--record", str(tmp_path / "master_bag2"))
             slave.wait_for("operator input back: resuming", 900)
             wait_sim(slave, slave_sim_s(slave) + 4.0, 900)
             # 3. The slave side stops: the master's feedback fades out (it runs on unpaced).
@@ -97,12 +93,17 @@ def test_a_stopped_side_leaves_the_other_safe_and_a_restart_resumes(tmp_path):
           for f in ("left_foot", "right_foot")]  # fmt: skip
     print(f"sole Fz at the end of the hold: {np.round(fz, 1)} N")
     assert min(fz) > 0.3 * sum(fz), fz
-    held = [
-        (m.left_contact_intent, m.right_contact_intent)
-        for _h, _topic, _t, m in read_topics(tmp_path / "slave_bag", ("/operator/targets",))
-        if (m.header.stamp.sec, m.header.stamp.nanosec) in dropout_stamps
-    ]
+    held, held_s, before_stop = [], [], None
+    for _h, _topic, _t, m in read_topics(tmp_path / "slave_bag", ("/operator/targets",)):
+        if (m.header.stamp.sec, m.header.stamp.nanosec) in dropout_stamps:
+            held.append((m.left_contact_intent, m.right_contact_intent))
+            held_s.append(m.held_s)
+        elif not held:
+            before_stop = (m.left_contact_intent, m.right_contact_intent)
+    print(f"operator intents (left, right) at the stop: {before_stop} (1 landed, 2 lifted)")
     assert len(held) > 10 and set(held) == {(1, 1)}, set(held)  # ContactIntent.LANDED
+    # The held targets said so, past the assist's 0.5 s input timeout (its safe stance).
+    assert max(held_s) > 0.5, max(held_s)
 
     check_master_feedback_fades(load_recording(tmp_path / "master_bag2"))
 
