@@ -9,7 +9,7 @@ at ``GRASP_AT_S`` (``humanoid_sim`` ``grasp_object``: fixed constraints
 between the hands and the pallet, as :mod:`sim.carry`); the virtual
 operator on the master runs the ``carry`` intent
 (:class:`sim.tablis.intents.CarryIntent`: reach, hold, lift, then walk
-forward with the graph's gait, 0.1 m per 1.6 s step). ``plain`` leaves the
+forward, 0.1 m per 2.4 s step: ``GAIT_PERIOD_S``). ``plain`` leaves the
 mode alone (plain bilateral control: each slave hand follows its own master
 grip); ``task`` asks ``/teleop/set_mode`` for DUAL_ARM at ``MODE_AT_S``
 through ``teleop mode DUAL_ARM --at-s`` (a scheduled service call from a
@@ -31,7 +31,7 @@ internal-force growth 47); ``--room-ahead`` moves the table 5 m ahead
 
 ``bilateral_two_host`` needs root (network namespaces); ``teleop mode`` then
 runs inside the slave host's namespace. The distance is walked at the
-graph's pace (0.1 m per 1.6 s step), so 3 m is ~50 s of sim time: tens of
+carry's pace (0.1 m per 2.4 s step), so 3 m is 72 s of walking: tens of
 minutes of wall time on an idle 2-core machine, hours on a loaded one.
 """
 
@@ -68,7 +68,12 @@ SETTLE_S = 5.0  # CarryIntent.settle_s: held up this long before the walk
 #: starts at ~11 s of slave time.
 WALK_START_S = INTENT_START_S + 8.5
 STEP_LENGTH_M = 0.1
-GAIT_PERIOD_S = 3.2
+#: Two steps (s). Slower than the graph's walk (3.2 s): carrying the pallet, a swing foot
+#: lands 1.5-2 cm early (the stance leg sags under the load), the robot rolls onto the
+#: stance sole's outer edge for ~0.75 s, the assist (rightly) locks the next lift and the
+#: steps are missed until the COM stands at the toes (measured: fall at 24.5 s with 3.2 s;
+#: 4.8 s: every step taken, touchdowns 0.8-1.4 cm early).
+GAIT_PERIOD_S = 4.8
 MODES = ("plain", "task")
 #: The table (and what is on it) 5 m ahead: room for a walking carry (the grasp places
 #: the pallet between the hands wherever it was).
@@ -86,7 +91,9 @@ def object_mass_kg(name: str) -> float:
     return float(masses[name])
 
 
-def carry_sets(walk_steps: int = 1, grasp_object: str = "pallet") -> list[str]:
+def carry_sets(
+    walk_steps: int = 1, grasp_object: str = "pallet", gait_period_s: float = GAIT_PERIOD_S
+) -> list[str]:
     """``--set`` overrides of the carry run on bilateral_local / bilateral_two_host."""
     sets = [
         "humanoid_sim.scene=table_carry", f"humanoid_sim.grasp_object={grasp_object}",
@@ -94,7 +101,14 @@ def carry_sets(walk_steps: int = 1, grasp_object: str = "pallet") -> list[str]:
         f"operator_tracker.tracker.countdown_s={COUNTDOWN_S}",
         "tablis_sim.intent=carry", "tablis_sim.intent_repeat=false",
         f"tablis_sim.intent_start_s={INTENT_START_S}", f"tablis_sim.walk_steps={walk_steps}",
-        f"tablis_sim.step_length_m={STEP_LENGTH_M}", f"tablis_sim.gait_period_s={GAIT_PERIOD_S}",
+        f"tablis_sim.step_length_m={STEP_LENGTH_M}", f"tablis_sim.gait_period_s={gait_period_s:g}",
+        # The held load in the stabilizer's balance (its module docstring): without it the
+        # pallet's moment tips the body forward onto the toes and the walk falls.
+        "slave_stabilizer.stabilizer.hand_load_compensation=true",
+        # The held object rides with the robot's torso, not the operator's: when the assist
+        # holds the COM back (a step not taken) the hands stay with it (no high-pass fade),
+        # else the pallet reaches ahead of the feet (measured: 0.47 m ahead of the COM).
+        "balance_assist.balance.limbs_follow_com_highpass_hz=0.0",
     ]  # fmt: skip
     return [a for s in sets for a in ("--set", s)]
 
@@ -104,11 +118,11 @@ def steps_for(distance_m: float) -> int:
     return max(1, math.ceil(distance_m / STEP_LENGTH_M))
 
 
-def duration_for(distance_m: float) -> float:
+def duration_for(distance_m: float, gait_period_s: float = GAIT_PERIOD_S) -> float:
     """Sim time (s) of a run walking ``distance_m`` (0: lift and hold, end before the walk)."""
     if distance_m <= 0.0:
         return WALK_START_S  # (+ ~1.5 s to readiness): about when the slave's walk starts
-    return WALK_START_S + 0.5 * steps_for(distance_m) * GAIT_PERIOD_S + 2.0
+    return WALK_START_S + 0.5 * steps_for(distance_m) * gait_period_s + 2.0
 
 
 # ---------------------------------------------------------------------- analysis
@@ -261,13 +275,14 @@ def _slave_netns(run_proc: subprocess.Popen, timeout_s: float) -> str | None:
 def run_carry_graph(mode: str, graph: str, out: Path, distance_m: float, link: str | None,
                     domain_id: int, timeout_s: float = 7200.0,
                     extra_sets: tuple[str, ...] = (),
-                    grasp_object: str = "pallet") -> dict[str, Any]:  # fmt: skip
+                    grasp_object: str = "pallet",
+                    gait_period_s: float = GAIT_PERIOD_S) -> dict[str, Any]:  # fmt: skip
     """One recorded carry run of ``mode`` (plain / task): :func:`carry_metrics` plus run info."""
     bag = out / f"bag-{graph}-{grasp_object}-{mode}"
-    duration = duration_for(distance_m)
+    duration = duration_for(distance_m, gait_period_s)
     cmd = [str(TELEOP), "run", "--graph", graph, "--duration", f"{duration:g}", "--record",
            str(bag), "--domain-id", str(domain_id), "--readiness-timeout", "300",
-           *carry_sets(steps_for(distance_m) if distance_m > 0 else 1, grasp_object),
+           *carry_sets(steps_for(distance_m) if distance_m > 0 else 1, grasp_object, gait_period_s),
            *(a for x in extra_sets for a in ("--set", x))]  # fmt: skip
     if link:
         cmd += ["--link", link]
@@ -340,6 +355,8 @@ def main(argv: list[str] | None = None) -> int:
                    help="what to grasp: 7 kg pallet, 2.5 kg basket, 6.5 kg truss")  # fmt: skip
     p.add_argument("--room-ahead", action="store_true",
                    help="move the table 5 m ahead (a walking carry; ROOM_AHEAD)")  # fmt: skip
+    p.add_argument("--gait-period-s", type=float, default=GAIT_PERIOD_S,
+                   help="the carry walk's gait period, two steps (s)")  # fmt: skip
     p.add_argument("--set", action="append", default=[], metavar="NODE.PARAM=VALUE",
                    help="extra teleop run --set for every run (repeatable)")  # fmt: skip
     a = p.parse_args(argv)
@@ -357,7 +374,7 @@ def main(argv: list[str] | None = None) -> int:
             domain = 1 + (os.getpid() + 7 * k + j) % 100
             extra = (*(ROOM_AHEAD if a.room_ahead else ()), *a.set)
             r = run_carry_graph(mode, graph, out, a.distance_m, link, domain, extra_sets=extra,
-                                grasp_object=a.object)  # fmt: skip
+                                grasp_object=a.object, gait_period_s=a.gait_period_s)  # fmt: skip
             rows.append(format_row(graph, link, r))
             print(rows[-1], f"({r['set_mode']})" if r["set_mode"] else "", flush=True)
     print(header)

@@ -42,7 +42,23 @@ robot's sensors (never the simulator's ground truth):
    chain whose soles stand slightly off the command.
 6. **Attitude**: the pelvis roll/pitch error against the command (IMU)
    rotates the pelvis reference back, ``Δφ̇ = −k_φ e − Δφ / T_φ``.
-7. **IK**: ``ik_iterations`` Levenberg–Marquardt steps of the kinematics
+7. **Hand loads** (``hand_load_compensation``; hrpsys' static balance point
+   from forces): an object held in the hands moves the ZMP of the standing
+   robot ahead of its own COM (a 7 kg pallet 0.3 m ahead: 2 cm). With the
+   hands' vertical loads ``f_iz`` (measured, low-passed over
+   ``hand_load_time_constant_s``: the walk shakes them between 0.5 and 1.5
+   times the weight) at the hands' estimated positions ``r_i``, the static
+   balance point lies ``s = −Σ_i (r_ixy − c_xy) f_iz / (m g − Σ_i f_iz)`` from
+   the robot's COM (clamped). The DCM feedback uses ``c + s`` as the measured
+   COM and the IK's COM target is ``c_ref + Δc − s``: the body leans back
+   until robot and load balance over the command's ZMP. Without it the load
+   is a steady ZMP error: the ankle damping yields to it and tips the body
+   forward (COM 5 cm ahead, desired ZMP clamped at the toes: measured in the
+   bilateral carry), and the balance assist never sees the ZMP far enough
+   inside a foot to let the other one lift. Horizontal hand forces are left
+   out: on a held object they are mostly its inertia, which follows the
+   body's own acceleration (feeding it back would make an algebraic loop).
+8. **IK**: ``ik_iterations`` Levenberg–Marquardt steps of the kinematics
    core (:class:`~tablis_teleop.core.kinematics.whole_body_ik.WholeBodyIK`,
    the same solver as ik_smoother, with the leg layout of
    :func:`leg_ik_robot`) from ``q_cmd`` plus the previous cycle's
@@ -173,6 +189,13 @@ class StabilizerConfig:
     swing_height_m: float = param(
         0.01, "a sole commanded this far above the lower one swings (m)", lo=0.0, hi=0.2
     )
+    hand_load_compensation: bool = param(
+        False, "balance the measured hand loads: lean the COM back from a held object"
+    )
+    hand_load_time_constant_s: float = param(
+        0.5, "low-pass of the hand loads' vertical forces (s)", lo=0.001, hi=10.0
+    )
+    max_hand_load_shift_m: float = param(0.05, "hand-load balance shift limit (m)", lo=0.0, hi=0.2)
     ik_iterations: int = param(1, "IK iterations per cycle", lo=1, hi=20)
     gravity_mps2: float = param(STANDARD_GRAVITY_MPS2, "gravity (m/s^2)", lo=0.1, hi=30.0)
 
@@ -229,6 +252,7 @@ class Stabilizer:
         self.ik_robot = leg_ik_robot(robot)
         self._ik = WholeBodyIK(self.ik_robot, IkConfig(iterations_per_cycle=c.ik_iterations))
         self._foot_ids = [robot.frame_ids[f] for f in FEET]
+        self._hand_ids = [robot.frame_ids[h] for h in ("left_hand", "right_hand")]
         self._base_id = robot.frame_ids["base"]
         self._polygons_local = [np.asarray(robot.sole_polygons_m[f]) for f in FEET]
         self._inset_local = [inset_polygon(p, c.zmp_margin_m) for p in self._polygons_local]
@@ -243,6 +267,8 @@ class Stabilizer:
         self.com_admittance = np.zeros(2)
         self.com_offset_velocity = np.zeros(2)
         self.com_dcm_shift = np.zeros(2)
+        self.hand_load_shift = np.zeros(2)  # static balance point − COM from the hand loads
+        self.hand_load_n = np.zeros(2)  # (left, right) low-passed vertical hand forces
         self.ankle_offset = np.zeros((2, 2))  # (foot, [roll, pitch])
         self.foot_z_difference_m = 0.0  # z_left − z_right offset
         self.foot_xy_offset = np.zeros((2, 2))  # (foot, [x, y]) sole placement offsets
@@ -298,6 +324,28 @@ class Stabilizer:
         feet = [pin.SE3(loc.rotation, loc.translation + self._base_offset) for loc in feet_local]
         return com_local + self._base_offset, feet
 
+    def _update_hand_load(self, sensors: SlaveSensors, com: Vec, dt: float) -> None:
+        """The balance-point shift of the hand loads (module docstring, step 7).
+
+        Uses the estimated posture of :meth:`_estimate` (its forward kinematics).
+        """
+        c = self.config
+        if not c.hand_load_compensation:
+            return
+        hands = (sensors.left_hand, sensors.right_hand)
+        fz = np.array([float(np.asarray(w.force_world_n, dtype=float)[2]) for w in hands])
+        blend = 1.0 - math.exp(-dt / c.hand_load_time_constant_s)
+        self.hand_load_n = self.hand_load_n + blend * (fz - self.hand_load_n)
+        support = self.robot.mass_kg * c.gravity_mps2 - float(self.hand_load_n.sum())
+        if support <= 0.0:
+            return  # the hands hold the robot up: no standing balance to correct
+        moment = np.zeros(2)
+        for fid, load in zip(self._hand_ids, self.hand_load_n, strict=True):
+            r = pin.updateFramePlacement(self._model, self._est_data, fid).translation
+            moment -= (r[:2] + self._base_offset[:2] - com[:2]) * load
+        limit = c.max_hand_load_shift_m
+        self.hand_load_shift = np.clip(moment / support, -limit, limit)
+
     # ------------------------------------------------------------------ cycle
 
     def step(self, sensors: SlaveSensors, command: EffectiveCommand, dt: float) -> StabilizerOutput:
@@ -323,6 +371,7 @@ class Stabilizer:
         loads = np.where(fz > c.contact_threshold_n, fz, 0.0)
         com, feet_est = self._estimate(sensors, feet_cmd, loads)
         floor_z = min(f.translation[2] for f in feet_cmd)
+        self._update_hand_load(sensors, com, dt)
         swing = [f.translation[2] > floor_z + c.swing_height_m for f in feet_cmd]
         planned = [not swing[i] for i in range(2)]
         support = [bool(loads[i] > 0.0 and planned[i]) for i in range(2)]
@@ -339,7 +388,8 @@ class Stabilizer:
         self._previous_com, self._previous_com_ref = com, com_ref
         height = max(float(com_ref[2] - floor_z), 0.05)
         omega = math.sqrt(c.gravity_mps2 / height)
-        dcm = com + com_velocity / omega
+        # The point the ZMP follows: the COM moved by the hand loads' balance shift.
+        dcm = com + np.array([*self.hand_load_shift, 0.0]) + com_velocity / omega
         dcm_ref = com_ref + ref_velocity / omega
 
         # Measured ZMP at the estimated sole poses (the command's world).
@@ -399,7 +449,7 @@ class Stabilizer:
             com_measured_m=com,
             dcm_ref_m=dcm_ref,
             dcm_measured_m=dcm,
-            com_offset_m=np.array([*self.com_offset, 0.0]),
+            com_offset_m=np.array([*(self.com_offset - self.hand_load_shift), 0.0]),  # to the IK
             left_foot_rotation_offset_rad=rotation[0],
             right_foot_rotation_offset_rad=rotation[1],
             left_foot_z_offset_m=0.5 * self.foot_z_difference_m,
@@ -615,6 +665,7 @@ class Stabilizer:
             and abs(self.foot_z_difference_m) < tiny
             and np.abs(self.attitude_offset).max() < tiny
             and np.abs(self.foot_xy_offset).max() < tiny
+            and np.abs(self.hand_load_shift).max() < tiny
         )
 
     def _solve(
@@ -631,7 +682,7 @@ class Stabilizer:
             position = sole.translation + np.array([*self.foot_xy_offset[i], z_offsets[i]])
             feet.append(FrameTarget(position, rotation))
         base_rotation = _exp3(np.array([*self.attitude_offset, 0.0])) @ base_cmd.rotation
-        com = com_cmd + np.array([*self.com_offset, 0.0])
+        com = com_cmd + np.array([*(self.com_offset - self.hand_load_shift), 0.0])
         targets = IkTargets(
             com_position_m=com,
             left_foot=feet[0],

@@ -159,3 +159,42 @@ def test_same_inputs_same_outputs(robot):
     _, out_a = run(a, robot, 30, extra_torque=extra)
     _, out_b = run(b, robot, 30, extra_torque=extra)
     np.testing.assert_array_equal(out_a.positions_rad, out_b.positions_rad)
+
+
+def held_load(robot, q, zmp_xy, stamp_ns, hand_force_n):
+    """Sensors of ``q`` with ``hand_force_n`` (world) on each hand, its weight on the soles."""
+    s = sensors(robot, q, zmp_xy, stamp_ns)
+    hand = LimbWrench(force_world_n=np.asarray(hand_force_n, dtype=float), in_contact=True)
+    return dataclasses.replace(s, left_hand=hand, right_hand=hand)
+
+
+def test_a_load_held_ahead_leans_the_com_back_until_it_balances(robot):
+    """34 N down on each hand (a 7 kg pallet) ahead of the COM: the IK's COM target moves back.
+
+    The soles read the ZMP of robot and load at the command's ZMP (balanced), so
+    only the load compensation can move the COM; by the static balance point it
+    goes back by Σ (x_hand − x_com) W / (m g + W).
+    """
+    cmd = command(robot)
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, cmd.q)
+    hands_x = np.mean([data.oMf[robot.frame_ids[h]].translation[0]
+                       for h in ("left_hand", "right_hand")])  # fmt: skip
+    assert hands_x - cmd.com_ref_m[0] > 0.1  # the hands are ahead of the COM
+    force = np.array([0.0, 0.0, -34.0])
+    weight = robot.mass_kg * 9.80665
+    expected = -2 * 34.0 * (hands_x - cmd.com_ref_m[0]) / (weight + 2 * 34.0)
+    on = Stabilizer(robot, StabilizerConfig(hand_load_compensation=True))
+    off = Stabilizer(robot, StabilizerConfig(hand_load_compensation=False))
+    outs = {}
+    for name, stabilizer in (("on", on), ("off", off)):
+        for k in range(2500):  # 5 s, ten low-pass time constants
+            out = stabilizer.step(held_load(robot, cmd.q, cmd.zmp_ref_m[:2], k * 2_000_000, force),
+                                  cmd, DT)  # fmt: skip
+        outs[name] = out
+    np.testing.assert_allclose(on.hand_load_shift[0], -expected, rtol=0.02)
+    assert abs(on.hand_load_shift[1]) < 1e-3  # both hands alike: no sideways shift
+    com_on = pin.centerOfMass(robot.model, robot.model.createData(), outs["on"].q, False)
+    com_off = pin.centerOfMass(robot.model, robot.model.createData(), outs["off"].q, False)
+    assert com_on[0] - cmd.com_ref_m[0] < 0.5 * expected  # leaned back (expected < 0)
+    assert abs(com_off[0] - cmd.com_ref_m[0]) < 1e-3  # without it: the load is ignored
