@@ -16,7 +16,9 @@ Topics:
 Rate: one cycle per operator sample (500 Hz), stamped like the sample (lockstep
 stages match stamps); a watchdog on the node clock at ``rate_hz`` runs the
 no-input cycle when samples stop (COM back to the middle of both feet, both
-feet land, after the core's input timeout).
+feet land, after the core's input timeout). Samples the tracker marks as held
+(``held_s``: its dropout) longer than that timeout get the same safe stance,
+centred between the robot's feet.
 
 Parameters: limit_mode (none | lpf_only | dcm_ccm_lpf: the Fig 3.11-3.13
 ablation), unknown_terrain, rate_hz, watchdog_periods, and every
