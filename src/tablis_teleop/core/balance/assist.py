@@ -1088,13 +1088,13 @@ class BalanceAssist:
         self._extended_dcm_xy = ext_dcm
         self._last_t_s = t_s
 
+        # The torso displacement the COM limit removed from the operator's (horizontal).
+        operator_com = sample.positions[_COM]
+        raw = np.array([result.com_m[0] - operator_com[0], result.com_m[1] - operator_com[1]])
         if cfg.limbs_follow_com and timed_out:
             # The safe stance holds the hands where they were and moves the COM under them;
             # the high-pass input follows, so the hands do not jump by that move on return.
-            operator_com = sample.positions[_COM]
-            self._limb_shift_raw = np.array(
-                [result.com_m[0] - operator_com[0], result.com_m[1] - operator_com[1]]
-            )
+            self._limb_shift_raw = raw
         elif cfg.limbs_follow_com:
             # Hands and head ride on the assisted torso: the operator's torso displacement the
             # COM limit removed is removed from them too (horizontal part; the height clamp is
@@ -1105,7 +1105,6 @@ class BalanceAssist:
             # High-passed (first order, limbs_follow_com_highpass_hz; 0 = none): while walking
             # the assisted COM trails the operator's by a steady offset, which must not drag the
             # hands behind the operator's; a square-wave edge still carries them with the torso.
-            raw = np.array([result.com_m[0] - com_target[0], result.com_m[1] - com_target[1]])
             fc = cfg.limbs_follow_com_highpass_hz
             if fc > 0.0:
                 decay = 1.0 / (1.0 + 2.0 * math.pi * fc * dt)
