@@ -1,4 +1,4 @@
-"""slave_stabilizer node: lockstep matching, bounded wait, bad input, stale hold, probe echo."""
+"""slave_stabilizer node: lockstep matching, bounded wait, bad input, stale hold, floors, probe echo."""
 
 from __future__ import annotations
 
@@ -10,6 +10,7 @@ import pytest
 from rclpy.parameter import Parameter
 from tablis_interfaces.msg import (
     DelayProbe,
+    FloorHeights,
     SlaveSensors,
     StabilizerState,
     WholeBodyCommand,
@@ -129,6 +130,19 @@ def test_a_stale_command_makes_the_robot_hold(ros, robot, world):
     assert modes[-1] == StabilizerMode.HOLDING
     assert StabilizerMode.RESUMING in modes[:40]  # fresh at first (blending in from start-up)
     assert io["state"][-1].stale_holds == 1
+
+
+def test_floor_heights_reach_the_stabilizer_and_bad_ones_are_refused(ros, robot, world):
+    node, _ = setup(ros, mode="realtime")
+    floors = ros.publisher(FloorHeights, "/slave/floor_heights", STREAM_QOS)
+    ros.spin_for(0.3)
+    floors.publish(FloorHeights(left_floor_height_m=0.07, right_floor_height_m=0.0))
+    assert ros.spin_until(lambda: node._floors_m == (0.07, 0.0), timeout_s=3.0)
+    floors.publish(FloorHeights(left_floor_height_m=float("nan"), right_floor_height_m=0.0))
+    floors.publish(FloorHeights(left_floor_height_m=0.0, right_floor_height_m=5.0))
+    assert ros.spin_until(lambda: node.floor_rejections.count == 2, timeout_s=3.0)
+    assert node.floor_rejections.by_field == {"left_floor_height_m": 1, "right_floor_height_m": 1}
+    assert node._floors_m == (0.07, 0.0)  # the last valid ones are kept
 
 
 def test_the_embedded_reflector_echoes_slave_probes(ros, robot):

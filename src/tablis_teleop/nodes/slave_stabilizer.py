@@ -3,6 +3,9 @@
 Topics:
     in   /slave/sensors               SlaveSensors (best effort), from humanoid_sim
     in   /slave/whole_body_command    WholeBodyCommand (best effort), from ik_smoother
+    in   /slave/floor_heights         FloorHeights (optional, latest value): the floor under
+                                      each sole, so a sole on a detected step is a support
+                                      foot, not a swing foot; absent → the lower sole's level
     out  /slave/joint_command         WholeBodyCommand: final joint positions (+ velocities),
                                       stamped with the sensor sample's time t
     out  /slave/stabilizer_state      StabilizerState: ZMP / DCM errors, compliance offsets,
@@ -28,19 +31,22 @@ rejected (counted, throttled warning) and the last valid one is held; a
 command older than ``guard.command_timeout_s`` (sim time in lockstep) makes
 the robot move to and hold a safe double-support posture, and motion
 resumes smoothly when commands return. Sensor samples without the robot's
-joints are rejected the same way (no output that cycle). A robot YAML that
+joints are rejected the same way (no output that cycle). Floor heights that
+are not finite or more than 1 m from 0 are rejected (counted, throttled
+warning) and the last valid ones kept. A robot YAML that
 does not load ends the process with exit code 2 naming the file and key.
 """
 
 from __future__ import annotations
 
 import gc
+import math
 import time
 from dataclasses import dataclass, field, replace
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from tablis_interfaces.msg import SlaveSensors, StabilizerState, WholeBodyCommand
+from tablis_interfaces.msg import FloorHeights, SlaveSensors, StabilizerState, WholeBodyCommand
 
 from tablis_teleop.conversions import append_stage, from_msg, to_msg
 from tablis_teleop.core import types as ct
@@ -64,6 +70,8 @@ SENSORS_TOPIC = "/slave/sensors"
 WHOLE_BODY_TOPIC = "/slave/whole_body_command"
 JOINT_COMMAND_TOPIC = "/slave/joint_command"
 STATE_TOPIC = "/slave/stabilizer_state"
+FLOOR_TOPIC = "/slave/floor_heights"
+FLOOR_LIMIT_M = 1.0  # a floor further from the start level is a broken estimate
 
 
 @dataclass(frozen=True)
@@ -99,6 +107,8 @@ class SlaveStabilizerNode(Node):
         self.stabilizer = Stabilizer(self.robot, c.stabilizer)
         self.rejections = RejectionCounter(self, "whole-body command")
         self.sensor_rejections = RejectionCounter(self, "sensor sample")
+        self.floor_rejections = RejectionCounter(self, "floor heights")
+        self._floors_m: tuple[float, float] | None = None  # (left, right)
         self.command_misses = 0
         self.cycles = 0
         self._pending: tuple[SensorsData, int] | None = None  # (sensors, received wall ns)
@@ -111,6 +121,7 @@ class SlaveStabilizerNode(Node):
         self._state_pub = self.create_publisher(StabilizerState, STATE_TOPIC, STREAM_QOS)
         self.create_subscription(SlaveSensors, SENSORS_TOPIC, self._on_sensors, STREAM_QOS)
         self.create_subscription(WholeBodyCommand, WHOLE_BODY_TOPIC, self._on_command, STREAM_QOS)
+        self.create_subscription(FloorHeights, FLOOR_TOPIC, self._on_floor, STREAM_QOS)
         # Wall clock: in lockstep the sim time stands still while we wait.
         self.create_timer(0.002, self._on_wait_timer, clock=self._steady)
         self.reflector = ProbeReflector(self, "slave")
@@ -134,6 +145,17 @@ class SlaveStabilizerNode(Node):
         latest = self.guard.latest
         if pending is not None and latest is not None and latest.stamp_ns >= pending[0].stamp_ns:
             self._run(*pending, missed=False)
+
+    def _on_floor(self, msg: FloorHeights) -> None:
+        floors = (float(msg.left_floor_height_m), float(msg.right_floor_height_m))
+        names = ("left_floor_height_m", "right_floor_height_m")
+        for name, value in zip(names, floors, strict=True):
+            if not (math.isfinite(value) and abs(value) <= FLOOR_LIMIT_M):
+                self.floor_rejections.reject(
+                    InputRejected(name, value, f"not finite or beyond ±{FLOOR_LIMIT_M} m")
+                )
+                return
+        self._floors_m = floors
 
     def _on_sensors(self, msg: SlaveSensors) -> None:
         received_ns = wall_ns()
@@ -170,7 +192,7 @@ class SlaveStabilizerNode(Node):
         contacts = (sensors.left_foot.in_contact, sensors.right_foot.in_contact)
         effective = self.guard.effective(sensors.stamp_ns, dt, contacts)
         try:
-            out = self.stabilizer.step(sensors, effective, dt)
+            out = self.stabilizer.step(sensors, effective, dt, self._floors_m)
         except InputRejected as exc:
             self.sensor_rejections.reject(exc)
             return

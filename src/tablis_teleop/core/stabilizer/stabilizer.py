@@ -67,8 +67,9 @@ robot's sensors (never the simulator's ground truth):
    own torso/arm/head angles. With every correction zero the output is
    ``q_cmd`` exactly (no IK call).
 
-A foot is *planned* when it is not commanded above the lower sole by more
-than ``swing_height_m``, *support* when it is also loaded (``F_z >
+A foot is *planned* when it is not commanded above the floor under it (the
+detector's floor heights; without them, the lower sole) by more than
+``swing_height_m``, *support* when it is also loaded (``F_z >
 contact_threshold_n``). Without any support foot (or with ``enabled=False``)
 the command goes out unchanged and the offsets relax.
 """
@@ -348,16 +349,28 @@ class Stabilizer:
 
     # ------------------------------------------------------------------ cycle
 
-    def step(self, sensors: SlaveSensors, command: EffectiveCommand, dt: float) -> StabilizerOutput:
+    def step(
+        self,
+        sensors: SlaveSensors,
+        command: EffectiveCommand,
+        dt: float,
+        floor_heights_m: tuple[float, float] | None = None,
+    ) -> StabilizerOutput:
         """One control cycle (see module docstring).
+
+        ``floor_heights_m``: the floor under the (left, right) sole (m, world z; the
+        floor-height detector's estimate), or None when unknown: then both feet
+        stand on the level of the lower commanded sole.
 
         Raises:
             InputRejected: sensors without the robot's IK joints.
-            ValueError: ``dt <= 0``.
+            ValueError: ``dt <= 0`` or a non-finite floor height.
 
         """
         if not dt > 0.0:
             raise ValueError(f"dt must be > 0, got {dt}")
+        if floor_heights_m is not None and not all(math.isfinite(h) for h in floor_heights_m):
+            raise ValueError(f"floor heights must be finite, got {floor_heights_m}")
         c = self.config
         model, data = self._model, self._cmd_data
         q_cmd = np.asarray(command.q, dtype=float)
@@ -370,11 +383,20 @@ class Stabilizer:
         fz = np.array([max(0.0, float(w.force_local_n[2])) for w in wrenches])
         loads = np.where(fz > c.contact_threshold_n, fz, 0.0)
         com, feet_est = self._estimate(sensors, feet_cmd, loads)
-        floor_z = min(f.translation[2] for f in feet_cmd)
+        if floor_heights_m is None:
+            lower = min(f.translation[2] for f in feet_cmd)
+            floors = [lower, lower]
+        else:
+            floors = [float(h) for h in floor_heights_m]
         self._update_hand_load(sensors, com, dt)
-        swing = [f.translation[2] > floor_z + c.swing_height_m for f in feet_cmd]
+        # A sole on a detected step is not a swing foot: without the floor under each foot
+        # the left sole standing on a 0.07 m step read as swinging (it is 0.07 m above the
+        # lower one), and in single support on it the stabilizer had no support foot at all.
+        swing = [f.translation[2] > floors[i] + c.swing_height_m for i, f in enumerate(feet_cmd)]
         planned = [not swing[i] for i in range(2)]
         support = [bool(loads[i] > 0.0 and planned[i]) for i in range(2)]
+        # The LIPM height is taken over the floor the robot stands on.
+        floor_z = min((floors[i] for i in range(2) if planned[i]), default=min(floors))
 
         com_ref = np.asarray(command.com_ref_m, dtype=float)
         zmp_ref = np.asarray(command.zmp_ref_m, dtype=float)

@@ -198,3 +198,53 @@ def test_a_load_held_ahead_leans_the_com_back_until_it_balances(robot):
     com_off = pin.centerOfMass(robot.model, robot.model.createData(), outs["off"].q, False)
     assert com_on[0] - cmd.com_ref_m[0] < 0.5 * expected  # leaned back (expected < 0)
     assert abs(com_off[0] - cmd.com_ref_m[0]) < 1e-3  # without it: the load is ignored
+
+
+def on_a_step(robot, knee_bend_rad=0.4):
+    """The half-sitting posture with the left sole raised 0.071 m, level (bent left knee)."""
+    q = np.array(robot.q_initial)
+    for joint, share in (("leg_left_3_joint", -0.5), ("leg_left_4_joint", 1.0),
+                         ("leg_left_5_joint", -0.5)):  # fmt: skip
+        q[robot.model.joints[robot.model.getJointId(joint)].idx_q] += share * knee_bend_rad
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, q)
+    return q, data.oMf[robot.frame_ids[FEET[0]]].translation.copy()
+
+
+def test_a_sole_on_a_detected_step_is_a_support_foot(robot):
+    # Single support on the left sole, which stands on a 0.071 m step; the measured ZMP
+    # 2 cm ahead of the sole's middle. Without the floor under each foot the left sole reads
+    # as swinging (0.071 m above the right one) and nothing balances the robot.
+    q, left = on_a_step(robot)
+    cmd = command(robot, q)
+    zmp = left[:2] + np.array([0.02, 0.0])
+    blind = Stabilizer(robot)
+    for k in range(20):
+        out = blind.step(sensors(robot, q, zmp, k * 2_000_000, loads=(True, False)), cmd, DT)
+    assert out.state.support == SupportState.NONE
+    np.testing.assert_array_equal(out.positions_rad, cmd.q[7:])
+    told = Stabilizer(robot)
+    for k in range(20):
+        s = sensors(robot, q, zmp, k * 2_000_000, loads=(True, False))
+        out = told.step(s, cmd, DT, floor_heights_m=(float(left[2]), 0.0))
+    assert out.state.support == SupportState.LEFT
+    assert np.abs(out.positions_rad - cmd.q[7:]).max() > 1e-4
+
+
+def test_floors_at_the_lower_sole_change_nothing(robot):
+    cmd = command(robot)
+    zmp = cmd.zmp_ref_m[:2] + np.array([0.02, 0.01])
+    outs = []
+    for floors in (None, (0.0, 0.0)):
+        stabilizer = Stabilizer(robot)
+        for k in range(30):
+            out = stabilizer.step(sensors(robot, cmd.q, zmp, k * 2_000_000), cmd, DT, floors)
+        outs.append(out.positions_rad)
+    np.testing.assert_allclose(outs[0], outs[1], atol=1e-12)
+
+
+@pytest.mark.parametrize("bad", [(float("nan"), 0.0), (0.0, float("inf"))])
+def test_non_finite_floor_heights_are_refused(robot, bad):
+    cmd = command(robot)
+    with pytest.raises(ValueError, match="floor heights"):
+        Stabilizer(robot).step(sensors(robot, cmd.q, cmd.zmp_ref_m[:2]), cmd, DT, bad)
