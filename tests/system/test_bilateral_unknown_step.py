@@ -45,105 +45,27 @@ unloaded); it now reads the floor under each foot from /slave/floor_heights.
 
 from __future__ import annotations
 
-import numpy as np
 import pytest
 from system_helpers import run_local_recorded
 
 from tablis_teleop.analysis.metrics import falls_metrics
 from tablis_teleop.analysis.recording import Recording
-from tablis_teleop.analysis.signals import compare
+from tablis_teleop.benchmarks.unknown_step import (
+    EDGE_X_M,
+    FAR_EDGE_X_M,
+    SETS,
+    SIM_S,
+    SOLE_BACK_M,
+    STEP_HEIGHT_M,
+    step_numbers,
+)
 
 pytestmark = [pytest.mark.slow]
-
-STEP_HEIGHT_M = 0.07
-SIM_S = "18"
-STEP_X_M = 0.48  # centre of the 0.5 m deep step: its front edge at x = 0.23 m
-EDGE_X_M = STEP_X_M - 0.25
-FAR_EDGE_X_M = STEP_X_M + 0.25
-SOLE_BACK_M = 0.105  # Talos: sole frame to heel
-SCENE = f'["step_x_m={STEP_X_M}", "step_y_m=0.3", "step_width_m=0.6"]'
-SETS = (
-    "humanoid_sim.scene=unknown_step", f"humanoid_sim.scene_parameters={SCENE}",
-    "operator_tracker.tracker.countdown_s=1.5", "tablis_sim.intent_start_s=3.0",
-    "tablis_sim.step_length_m=0.25", "tablis_sim.walk_lift_m=0.2",
-    "tablis_sim.gait_period_s=6.4",
-    "balance_assist.balance.step_reach_max_m=0.4",
-    "balance_assist.balance.swing_release_hysteresis_m=0.02",
-)  # fmt: skip
-DETECTED_M = 0.03  # a latched floor above this is the step (the flat floor reads ~0)
 
 
 def run_step(bag, *extra_sets: str) -> tuple[Recording, str]:
     """bilateral_local on the step, SIM_S s of sim time from readiness, recorded; with FK."""
     return run_local_recorded(bag, SIM_S, (*SETS, *extra_sets))
-
-
-def step_numbers(rec: Recording) -> dict[str, float]:
-    """Detection, master floor and traversal numbers of the left foot's step (sim s, m).
-
-    Slave and master numbers are each taken on their own clock: the master
-    trails the slave by a load-dependent amount, so their stamps are not
-    compared with each other.
-    """
-    t_fh = rec.col("/slave/floor_heights", "t_s")
-    left_fh = rec.col("/slave/floor_heights", "left_floor_height_m")
-    on_step = np.flatnonzero(left_fh > DETECTED_M)
-    assert on_step.size, f"left floor never above {DETECTED_M} m: max {left_fh.max():.4f}"
-    i = on_step[0]
-    t_detect_s = float(t_fh[i])
-    # Slave: touch-down (left Fz back above 20 N after the swing), the sole's descent
-    # speed in the 0.2 s before it (FK); then the left sole alone on the step (right
-    # Fz < 20 N, its floor latched on the step) and where the feet went after.
-    t_s = rec.col("/slave/sensors", "t_s")
-    fz_l = rec.col("/slave/sensors", "left_foot_force_n")[:, 2]
-    fz_r = rec.col("/slave/sensors", "right_foot_force_n")[:, 2]
-    swing = np.flatnonzero((fz_l < 20.0) & (t_s < t_detect_s))
-    after = np.flatnonzero((fz_l >= 20.0) & (t_s > t_s[swing[-1]])) if swing.size else []
-    t_touch_s = float(t_s[after[0]]) if len(after) else float("nan")
-    tm, frames = rec.motion.t_s, rec.motion.frames_m
-    z = frames["left_foot"][:, 2]
-    window = (tm > t_touch_s - 0.2) & (tm <= t_touch_s)
-    v = np.gradient(z, tm)
-    landing_mps = float(-v[window].min()) if window.sum() > 2 else float("nan")
-    floor_at_sensor = np.interp(t_s, t_fh, left_fh)
-    alone = (t_s > t_detect_s) & (fz_l > 300.0) & (fz_r < 20.0) & (floor_at_sensor > DETECTED_M)
-    t_alone = t_s[alone]
-    mid = np.searchsorted(tm, float(np.median(t_alone))) if t_alone.size else 0
-    t_end_alone = float(t_alone[-1]) if t_alone.size else float("inf")
-    right_down = np.flatnonzero((t_s > t_end_alone) & (fz_r > 100.0))
-    landed = np.searchsorted(tm, t_s[right_down[0]]) if right_down.size else 0
-    # Master: the left pedal's last lift-off before its floor rose, the floor then, its
-    # highest value after.
-    t_m = rec.col("/master/state", "t_s")
-    master_left = rec.col("/master/state", "left_floor_height_m")
-    contact = rec.col("/master/state", "left_foot_contact").astype(bool)
-    rose = np.flatnonzero(master_left > 0.001)
-    t_rise_s = float(t_m[rose[0]]) if rose.size else float("inf")
-    liftoffs = np.flatnonzero(contact[:-1] & ~contact[1:]) + 1
-    liftoffs = liftoffs[t_m[liftoffs] < t_rise_s]
-    lag = compare(t_m, rec.col("/master/state", "left_foot")[:, 2], tm, z)
-    return {
-        "t_detect_s": t_detect_s,
-        "detected_m": float(left_fh[i]),
-        "detected_last_m": float(left_fh[-1]),
-        "right_max_abs_m": float(np.abs(rec.col("/slave/floor_heights", "right_floor_height_m")).max()),
-        "t_touch_s": t_touch_s,
-        "landing_mps": landing_mps,
-        "left_single_support_s": float(t_alone.size * np.median(np.diff(t_s))),
-        "slave_left_x_on_step_m": float(frames["left_foot"][mid, 0]),
-        "slave_left_z_on_step_m": float(z[mid]),
-        "slave_right_landed": float(right_down.size > 0),
-        "slave_right_x_landed_m": float(frames["right_foot"][min(landed, len(tm) - 1), 0]),
-        "slave_left_x_end_m": float(frames["left_foot"][-1, 0]),
-        "slave_left_z_end_m": float(z[-1]),
-        "master_t_liftoff_s": float(t_m[liftoffs[-1]]) if liftoffs.size else float("nan"),
-        "master_left_at_liftoff_m": float(master_left[liftoffs[-1]]) if liftoffs.size else float("nan"),
-        "master_t_rise_s": t_rise_s,
-        "master_left_max_m": float(master_left.max()),
-        "master_left_end_m": float(master_left[-1]),
-        "master_right_max_abs_m": float(np.abs(rec.col("/master/state", "right_floor_height_m")).max()),
-        "left_foot_z_lag_s": float(lag.lag_s) if lag is not None else float("nan"),
-    }  # fmt: skip
 
 
 def _print(label: str, n: dict[str, float]) -> None:
