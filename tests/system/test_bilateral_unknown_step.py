@@ -41,6 +41,10 @@ sole commanded 1 cm above the other for a swing foot, so the left sole on the
 step was never a support foot, and in single support on it nothing balanced
 the robot (it rolled over the sole's outer heel 1.7 s after the right foot
 unloaded); it now reads the floor under each foot from /slave/floor_heights.
+
+The run's settings and ``step_numbers`` live in
+:mod:`tablis_teleop.benchmarks.unknown_step`, whose bench runs the same
+traversal with the unknown-terrain mode off and on.
 """
 
 from __future__ import annotations
