@@ -66,6 +66,8 @@ from tablis_teleop.benchmarks.unknown_step import (
 
 pytestmark = [pytest.mark.slow]
 
+FLAT_FLOOR_M = 0.005  # the detector's flat-floor latch (runs: within 3 mm of 0)
+
 
 def run_step(bag, *extra_sets: str) -> tuple[Recording, str]:
     """bilateral_local on the step, SIM_S s of sim time from readiness, recorded; with FK."""
@@ -99,14 +101,15 @@ def assert_traversed(rec: Recording) -> dict[str, float]:
     assert n["slave_left_x_end_m"] - SOLE_BACK_M > FAR_EDGE_X_M, n
     assert abs(n["slave_left_z_end_m"]) < 0.01, n
     assert abs(n["detected_last_m"]) < 0.01, n
-    # The master: its left floor was flat when the operator lifted that pedal, rose to
-    # the detected height, and is back at the floor at the end (its own clock).
-    assert n["master_left_at_liftoff_m"] < 0.001, n
+    # The master: its left floor was flat when the operator lifted that pedal (within the
+    # detector's few mm on the flat floor), rose to the detected height, and is back at the
+    # floor at the end (its own clock).
+    assert abs(n["master_left_at_liftoff_m"]) < FLAT_FLOOR_M, n
     assert abs(n["master_left_max_m"] - STEP_HEIGHT_M) < 0.01, n
     assert abs(n["master_left_end_m"]) < 0.01, n
     # The right foot walked on the flat floor: its floor stays at 0 on both sides.
-    assert n["right_max_abs_m"] < 0.005, n
-    assert n["master_right_max_abs_m"] < 0.005, n
+    assert n["right_max_abs_m"] < FLAT_FLOOR_M, n
+    assert n["master_right_max_abs_m"] < FLAT_FLOOR_M, n
     return n
 
 

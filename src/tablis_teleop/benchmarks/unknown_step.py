@@ -92,12 +92,14 @@ def step_numbers(rec: Recording) -> dict[str, float]:
     t_end_alone = float(t_alone[-1]) if t_alone.size else float("inf")
     right_down = np.flatnonzero((t_s > t_end_alone) & (fz_r > 100.0))
     landed = np.searchsorted(tm, t_s[right_down[0]]) if right_down.size else 0
-    # Master: the left pedal's last lift-off before its floor rose, the floor then, its
-    # highest value after.
+    # Master: the left pedal's last lift-off before its floor rose to the step, the floor
+    # then, its highest value after. "Rose" is the step's height, not any change: on the
+    # flat floor the detector latches within a few mm of 0 (runs: -1.8 to +1.8 mm), and
+    # the master's floor follows that too.
     t_m = rec.col("/master/state", "t_s")
     master_left = rec.col("/master/state", "left_floor_height_m")
     contact = rec.col("/master/state", "left_foot_contact").astype(bool)
-    rose = np.flatnonzero(master_left > 0.001)
+    rose = np.flatnonzero(master_left > DETECTED_M)
     t_rise_s = float(t_m[rose[0]]) if rose.size else float("inf")
     liftoffs = np.flatnonzero(contact[:-1] & ~contact[1:]) + 1
     liftoffs = liftoffs[t_m[liftoffs] < t_rise_s]
