@@ -150,7 +150,34 @@ def load_with_motion(bag: Path) -> Recording:
 
     rec = load_recording(bag)
     attach_motion(rec, load_robot("talos"))
+    if rec.motion is None:
+        raise ValueError(f"{bag}: no slave FK ({rec.motion_reason})")
     return rec
+
+
+def single_support_forces(rec: Recording) -> dict[str, float]:
+    """Stance-sole Fz of the slave vs floor Fz of the master, each in its own single support (N).
+
+    Thesis 6.2: the slave's single support carries ~1200 N while the master's
+    virtual floor gives ~200 N. Slave single support: one sole under 20 N;
+    master: one pedal in contact with its virtual floor.
+    """
+    fz_l = rec.col("/slave/sensors", "left_foot_force_n")[:, 2]
+    fz_r = rec.col("/slave/sensors", "right_foot_force_n")[:, 2]
+    right_alone, left_alone = (fz_l < 20.0) & (fz_r >= 20.0), (fz_r < 20.0) & (fz_l >= 20.0)
+    slave = np.concatenate([fz_r[right_alone], fz_l[left_alone]])
+    state = rec.series["/master/state"]
+    on_l = np.asarray(state["left_foot_contact"], dtype=bool)
+    on_r = np.asarray(state["right_foot_contact"], dtype=bool)
+    master = np.concatenate([np.asarray(state["left_floor_force_n"])[on_l & ~on_r],
+                             np.asarray(state["right_floor_force_n"])[on_r & ~on_l]])  # fmt: skip
+    nan = float("nan")
+    return {
+        "slave_median_n": float(np.median(slave)) if slave.size else nan,
+        "slave_p99_n": float(np.percentile(slave, 99)) if slave.size else nan,
+        "master_median_n": float(np.median(master)) if master.size else nan,
+        "master_p99_n": float(np.percentile(master, 99)) if master.size else nan,
+    }
 
 
 COLUMNS = (("fallen", "fall"), ("max_torso_tilt_rad", "tilt rad"), ("detected_m", "detect m"),
@@ -178,6 +205,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 return 1
             print(f"{mode}: {SIM_S} s sim in {time.monotonic() - wall:.0f} s wall", flush=True)
     print(f"{'mode':16s}" + "".join(f"{label:>10s}" for _, label in COLUMNS))
+    forces = []
     for mode in args.modes:
         rec = load_with_motion(root / mode)
         falls = falls_metrics(rec)
@@ -189,6 +217,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         n = {**numbers, "fallen": float(bool(falls["fallen"])),
              "max_torso_tilt_rad": float(falls["max_torso_tilt_rad"])}  # fmt: skip
         print(f"{mode:16s}" + "".join(f"{n[key]:10.3f}" for key, _ in COLUMNS))
+        forces.append((mode, single_support_forces(rec)))
+    for mode, f in forces:
+        print(f"{mode}: single support, slave stance sole Fz median {f['slave_median_n']:.0f} / "
+              f"p99 {f['slave_p99_n']:.0f} N; master floor Fz median {f['master_median_n']:.0f} / "
+              f"p99 {f['master_p99_n']:.0f} N (thesis 1200 N vs 200 N)")  # fmt: skip
     print(f"(sim s / m / m/s; x of the sole frames, heel {SOLE_BACK_M} m behind; the step spans "
           f"x {EDGE_X_M:g}-{FAR_EDGE_X_M:g} m under the left lane; bags in {root})")  # fmt: skip
     return 0
