@@ -6,11 +6,10 @@ same core classes:
 
 1. the sim's sensors at ``t`` (:meth:`sim.world.HumanoidWorld.sensors`);
 2. the whole-body command stamped ``t``: scripted IK targets (:mod:`sim.motions`)
-   through :class:`~tablis_teleop.core.kinematics.pipeline.IkSmootherPipeline`
-   (what ``ik_smoother`` runs);
-3. :class:`~tablis_teleop.core.stabilizer.command_guard.CommandGuard` and
-   :class:`~tablis_teleop.core.stabilizer.stabilizer.Stabilizer` (what
-   ``slave_stabilizer`` runs);
+   through :class:`~tablis_teleop.core.stages.ik.IkStage` (what ``ik_smoother``
+   runs);
+3. :class:`~tablis_teleop.core.stages.stabilizer.StabilizerStage`, the command
+   guard and the stabilizer (what ``slave_stabilizer`` runs);
 4. the joint command applied and physics stepped to ``t + dt``.
 
 So a scenario is fast and deterministic and its result is what the nodes
@@ -31,27 +30,15 @@ import numpy as np
 
 from sim.motions import Motion, MotionConfig, make_motion
 from sim.world import NS_PER_S, HumanoidWorld, WorldConfig
-from tablis_teleop.core.errors import InputRejected
-from tablis_teleop.core.kinematics.pipeline import IkSmootherPipeline
 from tablis_teleop.core.kinematics.robot_model import RobotModel, load_robot
-from tablis_teleop.core.kinematics.whole_body_ik import IkTargets, targets_from_posture
-from tablis_teleop.core.stabilizer.command_guard import CommandGuard, CommandGuardConfig
-from tablis_teleop.core.stabilizer.stabilizer import Stabilizer, StabilizerConfig
+from tablis_teleop.core.kinematics.whole_body_ik import targets_from_posture
+from tablis_teleop.core.stabilizer.command_guard import CommandGuardConfig
+from tablis_teleop.core.stabilizer.stabilizer import StabilizerConfig
+from tablis_teleop.core.stages.ik import IkStage
+from tablis_teleop.core.stages.stabilizer import StabilizerStage
 from tablis_teleop.core.types import WholeBodyCommand
 
 CONTROL_PERIOD_S = 0.002
-
-
-def command_from_pipeline(
-    robot: RobotModel,
-    pipeline: IkSmootherPipeline,
-    targets: IkTargets,
-    stamp_ns: int,
-    seq: int,
-    dt: float,
-) -> WholeBodyCommand:
-    """One ik_smoother cycle: targets → :class:`~tablis_teleop.core.types.WholeBodyCommand`."""
-    return pipeline.step(targets, dt).command(robot.joint_names, stamp_ns, seq)
 
 
 @dataclass
@@ -112,24 +99,42 @@ class SlaveLoop:
         self.robot = robot if robot is not None else load_robot(world_config.robot)
         self.world = world if world is not None else HumanoidWorld(world_config, self.robot)
         self.dt = control_period_s
+        self.period_ns = round(control_period_s * NS_PER_S)
         self.substeps = max(1, round(control_period_s / self.world.dt_s))
-        self.pipeline = IkSmootherPipeline(self.robot)
-        self.guard = CommandGuard(self.robot, guard_config)
-        self.stabilizer = Stabilizer(self.robot, stabilizer_config)
+        self._stabilizer_config = stabilizer_config
+        self._guard_config = guard_config
+        self.ik = IkStage(self.robot, self.period_ns)
+        self.stab = StabilizerStage(self.robot, self.period_ns, stabilizer_config, guard_config)
         self.initial_targets = targets_from_posture(self.robot, self.robot.q_initial)
-        self.seq = 0
-        self.rejected_commands = 0
+
+    @property
+    def pipeline(self):
+        """The IK/smoother pipeline of the IK stage."""
+        return self.ik.pipeline
+
+    @property
+    def guard(self):
+        """The stabilizer stage's command guard."""
+        return self.stab.guard
+
+    @property
+    def stabilizer(self):
+        """The stabilizer of the stabilizer stage."""
+        return self.stab.stabilizer
+
+    @property
+    def rejected_commands(self) -> int:
+        """Whole-body commands the guard rejected."""
+        return self.stab.command_rejections
 
     def reset(self, stabilizer_config: StabilizerConfig | None = None) -> None:
         """Everything back to the initial standing state (optionally new stabilizer gains)."""
         self.world.reset()
-        self.pipeline.reset()
-        self.guard.reset()
         if stabilizer_config is not None:
-            self.stabilizer = Stabilizer(self.robot, stabilizer_config)
-        self.stabilizer.reset()
-        self.seq = 0
-        self.rejected_commands = 0
+            self._stabilizer_config = stabilizer_config
+        self.ik = IkStage(self.robot, self.period_ns)
+        self.stab = StabilizerStage(self.robot, self.period_ns, self._stabilizer_config,
+                                    self._guard_config)  # fmt: skip
 
     def cycle(
         self,
@@ -142,25 +147,20 @@ class SlaveLoop:
         t_ns = world.t_ns
         sensors = world.sensors()
         targets = motion(t_ns / NS_PER_S, self.initial_targets)
-        self.seq += 1
-        command = command_from_pipeline(self.robot, self.pipeline, targets, t_ns, self.seq, self.dt)
-        if command_filter is not None:
+        command = self.ik.cycle_ik(t_ns, targets).command
+        if command_filter is not None and command is not None:
             command = command_filter(command)
         start = time.perf_counter()
-        if command is not None:
-            try:
-                self.guard.accept(command)
-            except InputRejected:
-                self.rejected_commands += 1  # held: the guard keeps the last valid command
-        contacts = (sensors.left_foot.in_contact, sensors.right_foot.in_contact)
-        effective = self.guard.effective(t_ns, self.dt, contacts)
-        out = self.stabilizer.step(sensors, effective, self.dt)
+        out = self.stab.cycle(sensors, command)
         elapsed = time.perf_counter() - start
-        world.set_joint_targets(out.positions_rad, out.velocities_radps, self.robot.joint_names)
+        assert out.command is not None and out.result is not None  # sensors of our own sim
+        world.set_joint_targets(
+            out.command.positions_rad, out.command.velocities_radps, self.robot.joint_names
+        )
         world.step(self.substeps)
         if trace is not None:
             truth = world.ground_truth()
-            state = out.state
+            state = out.result.state
             trace.t_s.append(t_ns / NS_PER_S)
             trace.zmp_ref_m.append(state.zmp_ref_m)
             trace.zmp_measured_m.append(sensors.zmp_measured_m)

@@ -1,8 +1,9 @@
 """The unilateral chain in one process: operator scenario -> tracker -> assist -> slave loop.
 
 Exactly the per-cycle order of the lockstep node graph
-(``config/graphs/unilateral.yaml``), with the same core classes the nodes
-call, for long or swept experiments (thesis Fig 3.11-3.13 ablation):
+(``config/graphs/unilateral.yaml``), with the same stages the nodes call
+(:mod:`tablis_teleop.core.stages`), for long or swept experiments (thesis
+Fig 3.11-3.13 ablation):
 
 1. sensors(t) of the sim;
 2. the operator scenario sampled at t, through :class:`OperatorTracker`;
@@ -30,14 +31,14 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from sim.scenarios import SlaveLoop, command_from_pipeline
+from sim.scenarios import SlaveLoop
 from sim.world import NS_PER_S, WorldConfig
-from tablis_teleop.core.balance.assist import BalanceAssist, BalanceConfig, MeasuredContacts
+from tablis_teleop.core.balance.assist import BalanceConfig
 from tablis_teleop.core.config import config_from_mapping
-from tablis_teleop.core.errors import InputRejected
-from tablis_teleop.core.kinematics.whole_body_ik import ik_targets_from_whole_body_targets
 from tablis_teleop.core.operator.scenarios import Scenario, scenario_from_file
 from tablis_teleop.core.operator.tracker import OperatorTracker, TrackerConfig
+from tablis_teleop.core.stages.assist import AssistStage
+from tablis_teleop.core.stages.tracker import TrackerStage
 
 REPO = Path(__file__).resolve().parents[1]
 ROBOT_PARAMS = REPO / "config" / "params" / "robots" / "talos.yaml"
@@ -85,11 +86,13 @@ class UnilateralLoop:
         self.slave = SlaveLoop(world_config)
         self.scenario = scenario_from_file(scenario) if isinstance(scenario, str) else scenario
         self.tracker = OperatorTracker(self.slave.initial_targets, TrackerConfig())
-        self.assist = BalanceAssist(balance_config or robot_balance_config())
-        self.assist.set_limit_mode(limit_mode)
+        self.tracker_stage = TrackerStage(self.tracker, self.scenario)
+        period_ns = self.slave.period_ns
+        self.assist_stage = AssistStage(balance_config or robot_balance_config(), period_ns,
+                                        limit_mode)  # fmt: skip
+        self.assist = self.assist_stage.assist
         self._zmp_ref: np.ndarray | None = None
         self._zmp_measured: np.ndarray | None = None
-        self._last_t: float | None = None
         self.internals = False  # record the assist internals in the trace (slower)
         self._assisted_feet = (0.0, 0.0)
 
@@ -99,37 +102,22 @@ class UnilateralLoop:
         t_ns = world.t_ns
         t = t_ns / NS_PER_S
         sensors = world.sensors()
-        out = self.tracker.step(t, self.scenario.sample(t))
-        contacts = MeasuredContacts(right_in_contact=sensors.right_foot.in_contact,
-                                    left_in_contact=sensors.left_foot.in_contact)  # fmt: skip
-        measured = self._zmp_measured
-        dt = slave.dt if self._last_t is None else t - self._last_t
-        self._last_t = t
-        state = None
-        try:
-            assisted, state = self.assist.step(
-                t, dt, out.targets, self._zmp_ref, measured, contacts
-            )
-        except InputRejected:
-            assisted = None
-        slave.seq += 1
+        out = self.tracker_stage.cycle(t_ns).out
+        contacts = (sensors.left_foot.in_contact, sensors.right_foot.in_contact)
+        result = self.assist_stage.cycle(t_ns, out.targets, self._zmp_ref, self._zmp_measured,
+                                         contacts)  # fmt: skip
+        assisted, state = result.targets, result.state
         command = None
         if assisted is not None:
-            command = command_from_pipeline(slave.robot, slave.pipeline,
-                                            ik_targets_from_whole_body_targets(assisted), t_ns,
-                                            slave.seq, slave.dt)  # fmt: skip
-            self._zmp_ref = command.zmp_ref_m
-            try:
-                slave.guard.accept(command)
-            except InputRejected:
-                slave.rejected_commands += 1
-        feet = (sensors.left_foot.in_contact, sensors.right_foot.in_contact)
-        effective = slave.guard.effective(t_ns, slave.dt, feet)
-        result = slave.stabilizer.step(sensors, effective, slave.dt)
-        valid = result.state.zmp_measured_valid
-        self._zmp_measured = np.array(result.state.zmp_measured_m) if valid else None
+            command = slave.ik.cycle(t_ns, assisted).command
+            if command is not None:
+                self._zmp_ref = command.zmp_ref_m
+        stab = slave.stab.cycle(sensors, command)
+        assert stab.command is not None and stab.result is not None  # our own sim's sensors
+        valid = stab.result.state.zmp_measured_valid
+        self._zmp_measured = np.array(stab.result.state.zmp_measured_m) if valid else None
         world.set_joint_targets(
-            result.positions_rad, result.velocities_radps, slave.robot.joint_names
+            stab.command.positions_rad, stab.command.velocities_radps, slave.robot.joint_names
         )
         world.step(slave.substeps)
         if trace is not None:

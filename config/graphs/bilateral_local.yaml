@@ -15,13 +15,14 @@ nodes:
     outputs: [/slave/sensors]
   - name: slave_stabilizer
     executable: tablis_teleop.nodes.slave_stabilizer
-    params: {mode: lockstep, robot: talos}
+    params: {robot: talos, use_floor_heights: true}
     outputs: [/slave/joint_command]
   - name: ik_smoother
     executable: tablis_teleop.nodes.ik_smoother
     params: {robot: talos}
   - name: balance_assist
     executable: tablis_teleop.nodes.balance_assist
+    params: {use_floor_heights: true}
   - name: floor_height_detector
     executable: tablis_teleop.nodes.floor_height_detector
     params: {robot: talos}

@@ -50,7 +50,7 @@ nodes:
   - name: slave_stabilizer
     executable: tablis_teleop.nodes.slave_stabilizer
     host: slave
-    params: {mode: lockstep, robot: talos}
+    params: {robot: talos, use_floor_heights: true}
     outputs: [/slave/stabilizer_state]
   - name: ik_smoother
     executable: tablis_teleop.nodes.ik_smoother
@@ -59,6 +59,7 @@ nodes:
   - name: balance_assist
     executable: tablis_teleop.nodes.balance_assist
     host: slave
+    params: {use_floor_heights: true}
   - name: floor_height_detector
     executable: tablis_teleop.nodes.floor_height_detector
     host: slave

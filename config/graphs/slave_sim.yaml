@@ -13,7 +13,7 @@ nodes:
     outputs: [/slave/sensors, /slave/ground_truth]
   - name: slave_stabilizer
     executable: tablis_teleop.nodes.slave_stabilizer
-    params: {robot: talos, mode: lockstep}
+    params: {robot: talos}
     outputs: [/slave/joint_command, /slave/stabilizer_state]
   - name: command
     executable: sim.nodes.scripted_command

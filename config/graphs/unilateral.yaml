@@ -16,7 +16,7 @@ nodes:
     outputs: [/slave/sensors]
   - name: slave_stabilizer
     executable: tablis_teleop.nodes.slave_stabilizer
-    params: {mode: lockstep, robot: talos}
+    params: {robot: talos}
     outputs: [/slave/joint_command]
   - name: ik_smoother
     executable: tablis_teleop.nodes.ik_smoother

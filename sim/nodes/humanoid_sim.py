@@ -14,20 +14,23 @@ Topics:
 Lockstep (``mode: lockstep``): the sim publishes /clock(t) and sensors(t) and
 waits; when the joint command stamped t arrives it applies it and steps the
 physics to t + control period (2 physics steps of 1 ms), then publishes
-again. If that command has not arrived within ``command_timeout_s`` of wall
-time the sim steps anyway with the newest command it has, counting a
-timeout (``SlaveSensors.command_timeouts``). Until the first command ever
-arrives it does not step but offers the t = 0 sample again every 0.1 s, so a
-run starts when the chain is up. Same result on a slow and a fast machine.
-Realtime (``mode: realtime``): a wall-clock timer steps at the control rate
-with the newest command, stamps are the node's (wall) clock, late ticks are
-counted as ``overruns``.
+again. It never steps without the command of t: if that command has not come
+within ``lockstep.deadlock_guard_s`` of wall time (after the first one), the
+process stops with an error naming /slave/joint_command and t (exit 1;
+:mod:`tablis_teleop.nodes.lockstep`). A command stamped otherwise is stale
+(an earlier step's, ignored) or out of protocol (later: rejected, counted).
+The streams are reliable and transient-local, so a stage that starts late
+still gets the t = 0 sample; the run starts when the chain is up. Same
+result on a slow and a fast machine. Realtime (``mode: realtime``): a
+wall-clock timer steps at the control rate with the newest command, stamps
+are the node's (wall) clock, late ticks are counted as ``overruns``
+(``SlaveSensors.command_timeouts``, always 0 in lockstep).
 
 Parameters: the world (:class:`sim.world.WorldConfig`: robot, scene,
 scene_parameters, physics_dt_s, solver_iterations, sole_collision, pd.*,
 contact thresholds, fall thresholds) plus mode, control_period_s,
-command_timeout_s, ground_truth_period_s, limb_wrenches_decimation,
-grasp_object, grasp_at_s, grasp_max_force_n.
+ground_truth_period_s, limb_wrenches_decimation, grasp_object, grasp_at_s,
+grasp_max_force_n, lockstep.deadlock_guard_s.
 
 Grasp (``grasp_object``, a scene object; '' = none): at sim time
 ``grasp_at_s`` the object is placed between the hands and tied to each
@@ -50,12 +53,11 @@ or robot YAML ends the process at start with exit code 2 naming the file and key
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 from tablis_interfaces.msg import LimbWrenches, SlaveGroundTruth, SlaveSensors, WholeBodyCommand
 
@@ -66,17 +68,13 @@ from tablis_teleop.core.config import param
 from tablis_teleop.core.errors import ConfigError, InputRejected
 from tablis_teleop.core.types import LimbWrench
 from tablis_teleop.nodes.base import STREAM_QOS, RejectionCounter, run_node, wall_ns
+from tablis_teleop.nodes.lockstep import LINK_QOS, LOCKSTEP_QOS, LockstepConfig, WaitGuard
 from tablis_teleop.nodes.params import declare_params
 
 SENSORS_TOPIC = "/slave/sensors"
 GROUND_TRUTH_TOPIC = "/slave/ground_truth"
 LIMB_WRENCHES_TOPIC = "/slave/limb_wrenches"
 JOINT_COMMAND_TOPIC = "/slave/joint_command"
-# Before the first joint command, the t = 0 sample is offered again this often (wall, s).
-STARTUP_REPUBLISH_S = 0.1
-CLOCK_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.BEST_EFFORT
-)
 
 
 @dataclass(frozen=True)
@@ -89,12 +87,6 @@ class HumanoidSimConfig(WorldConfig):
         choices=("lockstep", "realtime"),
     )
     control_period_s: float = param(0.002, "control period = sensor period (s)", lo=0.0005, hi=0.05)
-    # Long enough that a loaded machine does not step on (at load ~35, 0.05 s made
-    # 65 % of the steps use a stale command: lockstep in name only); a lost command
-    # still only costs this much wall time.
-    command_timeout_s: float = param(
-        0.5, "lockstep: step anyway after this wall time (s)", lo=0.001, hi=10.0
-    )
     ground_truth_period_s: float = param(
         0.01, "ground-truth publish period, sim time (s)", lo=0.0005, hi=10.0
     )
@@ -105,10 +97,16 @@ class HumanoidSimConfig(WorldConfig):
     grasp_at_s: float = param(0.0, "sim time of the grasp (s)", lo=0.0, hi=1e6)
     grasp_max_force_n: float = param(5000.0, "force limit of each grasp constraint (N)",
                                      lo=1.0, hi=1e6)  # fmt: skip
+    lockstep: LockstepConfig = field(default_factory=LockstepConfig)
 
     def world(self) -> WorldConfig:
         """The :class:`WorldConfig` part."""
         return WorldConfig(**{f.name: getattr(self, f.name) for f in fields(WorldConfig)})
+
+    @property
+    def period_ns(self) -> int:
+        """The control period in ns."""
+        return round(self.control_period_s * 1e9)
 
 
 CONFIG = HumanoidSimConfig
@@ -124,32 +122,36 @@ class HumanoidSimNode(Node):
         self.world = HumanoidWorld(c.world())
         self.substeps = max(1, round(c.control_period_s / self.world.dt_s))
         self.rejections = RejectionCounter(self, "joint command")
-        self.timeouts = 0
         self.overruns = 0
         self.steps = 0
-        self._have_command = False
+        self.stale_commands = 0  # lockstep: commands of an earlier step (ignored)
         self._applied_trace: tuple = ()
         self._applied_received_ns = 0
         self._last_gt_ns = -(10**18)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        lockstep = c.mode == "lockstep"
+        if lockstep and self.substeps * self.world.dt_ns != c.period_ns:
+            reason = f"not a whole number of physics steps ({self.world.dt_s} s)"
+            raise ConfigError(
+                "humanoid_sim parameters", "control_period_s", c.control_period_s, reason
+            )
         if c.grasp_object and c.grasp_object not in self.world.object_ids:
             known = ", ".join(self.world.object_ids) or "none"
             raise ConfigError("humanoid_sim parameters", "grasp_object", c.grasp_object,
                               f"not an object of scene {c.scene!r} (objects: {known})")  # fmt: skip
         self._grasp: list[int] = []  # the two grasp constraints once grasped
-        self._sensors_pub = self.create_publisher(SlaveSensors, SENSORS_TOPIC, STREAM_QOS)
+        qos = LOCKSTEP_QOS if lockstep else STREAM_QOS
+        self._sensors_pub = self.create_publisher(SlaveSensors, SENSORS_TOPIC, qos)
         self._truth_pub = self.create_publisher(SlaveGroundTruth, GROUND_TRUTH_TOPIC, STREAM_QOS)
-        self._wrenches_pub = self.create_publisher(LimbWrenches, LIMB_WRENCHES_TOPIC, STREAM_QOS)
-        self._clock_pub = (
-            self.create_publisher(ClockMsg, "/clock", CLOCK_QOS) if c.mode == "lockstep" else None
-        )
-        self.create_subscription(
-            WholeBodyCommand, JOINT_COMMAND_TOPIC, self._on_command, STREAM_QOS
-        )
-        if c.mode == "lockstep":
-            self._published_at = time.monotonic()
+        # Limb wrenches cross the link to the master: a deep history (nodes/lockstep.py).
+        wrench_qos = LINK_QOS if lockstep else STREAM_QOS
+        self._wrenches_pub = self.create_publisher(LimbWrenches, LIMB_WRENCHES_TOPIC, wrench_qos)
+        self._clock_pub = self.create_publisher(ClockMsg, "/clock", qos) if lockstep else None
+        self.create_subscription(WholeBodyCommand, JOINT_COMMAND_TOPIC, self._on_command, qos)
+        if lockstep:
+            self.guard = WaitGuard(self, JOINT_COMMAND_TOPIC, c.lockstep.deadlock_guard_s)
             self._publish()
-            self.create_timer(0.005, self._on_timeout_check, clock=self._steady)
+            self.guard.wait_for(self.world.t_ns)
         else:
             self._next_tick = time.monotonic()
             self.create_timer(c.control_period_s, self._on_realtime_tick, clock=self._steady)
@@ -169,7 +171,7 @@ class HumanoidSimNode(Node):
         )
         return (
             f"sim {self.world.t_s:.2f} s in {wall:.1f} s wall (RTF {self.world.t_s / wall:.2f}), "
-            f"{self.steps} steps, {self.timeouts} timeouts, {self.overruns} overruns, "
+            f"{self.steps} steps, {self.stale_commands} stale commands, {self.overruns} overruns, "
             f"{self.rejections.count} rejected commands, fallen: {fallen}"
             + (f", grasped {self.config.grasp_object}" if self._grasp else "")
         )
@@ -190,24 +192,35 @@ class HumanoidSimNode(Node):
 
     def _on_command(self, msg: WholeBodyCommand) -> None:
         received_ns = wall_ns()
+        lockstep = self.config.mode == "lockstep"
+        command = from_msg(msg)
+        if lockstep and command.stamp_ns != self.world.t_ns:
+            if command.stamp_ns < self.world.t_ns:
+                self.stale_commands += 1  # a step already taken (a repeated answer)
+            else:
+                self.rejections.reject(InputRejected(
+                    "header.stamp", command.stamp_ns,
+                    f"ahead of the sim ({self.world.t_ns} ns): not a lockstep command",
+                ))  # fmt: skip
+            return
         try:
-            command = from_msg(msg)
             self.world.set_joint_targets(
                 command.positions_rad,
                 command.velocities_radps if len(command.velocities_radps) else None,
                 tuple(command.joint_names),
             )
+            self._applied_trace = command.trace
+            self._applied_received_ns = received_ns
         except (InputRejected, ValueError) as exc:
             error = (
                 exc if isinstance(exc, InputRejected) else InputRejected("command", "", str(exc))
             )
             self.rejections.reject(error)
-            return
-        self._have_command = True
-        self._applied_trace = command.trace
-        self._applied_received_ns = received_ns
-        if self.config.mode == "lockstep" and command.stamp_ns >= self._stamp_ns():
+            # Lockstep: the command of t came, if unusable; the servos keep their references.
+        if lockstep:
+            self.guard.armed = True
             self._advance()
+            self.guard.wait_for(self.world.t_ns)
 
     # ------------------------------------------------------------------ stepping
 
@@ -216,18 +229,6 @@ class HumanoidSimNode(Node):
         if self.config.mode == "lockstep":
             return self.world.t_ns
         return self.get_clock().now().nanoseconds
-
-    def _on_timeout_check(self) -> None:
-        waited = time.monotonic() - self._published_at
-        if not self._have_command:
-            # Nobody drives the robot yet: offer t again (subscribers may have joined late)
-            # instead of stepping, so every lockstep run starts at t = 0 with the chain up.
-            if waited >= STARTUP_REPUBLISH_S:
-                self._publish()
-            return
-        if waited >= self.config.command_timeout_s:
-            self.timeouts += 1
-            self._advance()
 
     def _on_realtime_tick(self) -> None:
         now = time.monotonic()
@@ -286,13 +287,12 @@ class HumanoidSimNode(Node):
             sensors,
             stamp_ns=stamp_ns,
             trace=trace,
-            command_timeouts=self.timeouts + self.overruns,
+            command_timeouts=self.overruns,
             rejected_commands=self.rejections.count,
         )
         self._sensors_pub.publish(to_msg(sensors))
         if self.steps % self.config.limb_wrenches_decimation == 0:
             self._wrenches_pub.publish(to_msg(sensors.limb_wrenches()))
-        self._published_at = time.monotonic()
         if self.world.t_ns - self._last_gt_ns >= round(self.config.ground_truth_period_s * 1e9):
             self._last_gt_ns = self.world.t_ns
             truth = replace(self.world.ground_truth(), stamp_ns=stamp_ns)

@@ -5,7 +5,7 @@ Run: ``python -m sim.nodes.scripted_command``.
 Until operator_tracker → balance_assist → ik_smoother drive the slave, this
 node holds the robot's standing posture (or sways its COM, or takes one
 step: :mod:`sim.motions`) through the same IK + smoother + ZMP-reference
-core as ik_smoother (:class:`~tablis_teleop.core.kinematics.pipeline.IkSmootherPipeline`).
+stage as ik_smoother (:class:`~tablis_teleop.core.stages.ik.IkStage`).
 
 Topics:
     in   /slave/sensors               SlaveSensors: each sample's stamp t triggers one cycle
@@ -26,13 +26,13 @@ from rclpy.node import Node
 from tablis_interfaces.msg import SlaveSensors, WholeBodyCommand
 
 from sim.motions import MotionConfig, make_motion
-from sim.scenarios import command_from_pipeline
 from tablis_teleop.conversions import append_stage, ns_from_time, to_msg
 from tablis_teleop.core.config import param
-from tablis_teleop.core.kinematics.pipeline import IkSmootherPipeline
 from tablis_teleop.core.kinematics.robot_model import load_robot
 from tablis_teleop.core.kinematics.whole_body_ik import targets_from_posture
-from tablis_teleop.nodes.base import STREAM_QOS, run_node, wall_ns
+from tablis_teleop.core.stages.ik import IkStage
+from tablis_teleop.nodes.base import run_node, wall_ns
+from tablis_teleop.nodes.lockstep import stream_qos
 from tablis_teleop.nodes.params import declare_params
 
 
@@ -55,14 +55,14 @@ class ScriptedCommandNode(Node):
         super().__init__("scripted_command", **kwargs)
         self.config = declare_params(self, ScriptedCommandConfig).config
         self.robot = load_robot(self.config.robot)
-        self.pipeline = IkSmootherPipeline(self.robot)
+        self.stage = IkStage(self.robot, round(self.config.control_period_s * 1e9))
         self.motion = make_motion(self.config.motion)
         self.initial = targets_from_posture(self.robot, self.robot.q_initial)
         self._first_ns: int | None = None
         self._last_ns: int | None = None
-        self._seq = 0
-        self._pub = self.create_publisher(WholeBodyCommand, "/slave/whole_body_command", STREAM_QOS)
-        self.create_subscription(SlaveSensors, "/slave/sensors", self._on_sensors, STREAM_QOS)
+        qos = stream_qos(self)
+        self._pub = self.create_publisher(WholeBodyCommand, "/slave/whole_body_command", qos)
+        self.create_subscription(SlaveSensors, "/slave/sensors", self._on_sensors, qos)
         self.get_logger().info(f"motion {self.config.motion.name!r} on {self.robot.config.name}")
 
     def _on_sensors(self, msg: SlaveSensors) -> None:
@@ -70,18 +70,13 @@ class ScriptedCommandNode(Node):
         stamp_ns = ns_from_time(msg.header.stamp)
         if self._last_ns is not None and stamp_ns <= self._last_ns:
             return
-        period = self.config.control_period_s
-        dt = (
-            period
-            if self._last_ns is None
-            else min(max((stamp_ns - self._last_ns) * 1e-9, 0.5 * period), 5.0 * period)
-        )
         if self._first_ns is None:
             self._first_ns = stamp_ns
         self._last_ns = stamp_ns
-        targets = self.motion((stamp_ns - self._first_ns) * 1e-9, self.initial)
-        self._seq += 1
-        command = command_from_pipeline(self.robot, self.pipeline, targets, stamp_ns, self._seq, dt)
+        targets = self.motion((stamp_ns - self._first_ns) / 1e9, self.initial)
+        command = self.stage.cycle_ik(stamp_ns, targets).command
+        if command is None:
+            return
         trace = append_stage((), self.get_name(), received_ns, wall_ns(), stamp_ns)
         self._pub.publish(to_msg(replace(command, trace=trace)))
 

@@ -13,15 +13,22 @@ Topics:
     out  /slave/assisted_targets      WholeBodyTargets: COM/feet made dynamically feasible
     out  /slave/balance_state         BalanceState: PSR, DCM, extended DCM, CCM, ZMPs, feet
 
-Rate: one cycle per operator sample (500 Hz), stamped like the sample (lockstep
-stages match stamps); a watchdog on the node clock at ``rate_hz`` runs the
-no-input cycle when samples stop (COM back to the middle of both feet, both
-feet land, after the core's input timeout). Samples the tracker marks as held
-(``held_s``: its dropout) longer than that timeout get the same safe stance,
-centred between the robot's feet.
+Rate: one cycle per operator sample (500 Hz), stamped like the sample, the
+cycle of :class:`~tablis_teleop.core.stages.assist.AssistStage`. Lockstep
+(``use_sim_time``): the cycle of the targets of t takes the sensor sample of
+t (foot contacts), the IK command and the stabilizer state of t - P (the
+previous cycle's smoothed ZMP reference and measured ZMP) and, with
+``use_floor_heights``, the floor heights of t — never older ones
+(:mod:`tablis_teleop.nodes.lockstep`; the deadlock guard ends the run when
+one does not come). Realtime: the newest of each, and a watchdog on the node
+clock at ``rate_hz`` runs the no-input cycle when samples stop (COM back to
+the middle of both feet, both feet land, after the core's input timeout).
+Samples the tracker marks as held (``held_s``: its dropout) longer than that
+timeout get the same safe stance, centred between the robot's feet.
 
 Parameters: limit_mode (none | lpf_only | dcm_ccm_lpf: the Fig 3.11-3.13
-ablation), unknown_terrain, rate_hz, watchdog_periods, and every
+ablation), unknown_terrain, rate_hz, watchdog_periods, use_floor_heights,
+lockstep.deadlock_guard_s, and every
 BalanceConfig field under ``balance.`` (sole size from the robot layer,
 config/params/robots/<robot>.yaml). Live: limit_mode, unknown_terrain, and the
 terrain settings balance.max_landing_speed_mps (V_f_max, 0.4 m/s),
@@ -41,7 +48,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 
-import numpy as np
 from rclpy.node import Node
 from tablis_interfaces.msg import (
     BalanceState,
@@ -52,13 +58,14 @@ from tablis_interfaces.msg import (
     WholeBodyTargets,
 )
 
-from tablis_teleop.conversions import append_stage, from_msg, to_msg, xyz
-from tablis_teleop.core import types as ct
-from tablis_teleop.core.balance.assist import BalanceAssist, BalanceConfig, MeasuredContacts
+from tablis_teleop.conversions import append_stage, from_msg, ns_from_time, to_msg, xyz
+from tablis_teleop.core.balance.assist import BalanceConfig
 from tablis_teleop.core.balance.com_limiter import LimitMode
 from tablis_teleop.core.config import param
-from tablis_teleop.core.errors import InputRejected
-from tablis_teleop.nodes.base import STREAM_QOS, RejectionCounter, run_node, wall_ns
+from tablis_teleop.core.lockstep import NS_PER_S, Cycle, Exact, Inbox, Latest
+from tablis_teleop.core.stages.assist import AssistOutput, AssistStage
+from tablis_teleop.nodes.base import RejectionCounter, run_node, wall_ns
+from tablis_teleop.nodes.lockstep import LockstepConfig, LockstepPump, is_lockstep, stream_qos
 from tablis_teleop.nodes.params import declare_params
 
 OPERATOR_TOPIC = "/operator/targets"
@@ -82,7 +89,9 @@ class BalanceAssistNodeConfig:
     # would be out of order and rejected.
     watchdog_periods: float = param(25.0, "no sample for this many periods: no-input cycle",
                                     lo=1.5, hi=1000.0)  # fmt: skip
+    use_floor_heights: bool = param(False, "take /slave/floor_heights of each cycle")
     balance: BalanceConfig = field(default_factory=BalanceConfig)
+    lockstep: LockstepConfig = field(default_factory=LockstepConfig)
 
 
 CONFIG = BalanceAssistNodeConfig
@@ -95,32 +104,42 @@ class BalanceAssistNode(Node):
         super().__init__("balance_assist", **kwargs)
         self.params = declare_params(self, BalanceAssistNodeConfig)
         c = self.params.config
-        self.assist = BalanceAssist(c.balance)
-        self.assist.set_limit_mode(c.limit_mode)
-        self.assist.set_unknown_terrain_mode(c.unknown_terrain or c.balance.unknown_terrain_mode)
+        period_ns = round(1e9 / c.rate_hz)
+        self.period_ns = period_ns
+        self.stage = AssistStage(c.balance, period_ns, c.limit_mode, c.unknown_terrain)
+        self.assist = self.stage.assist
         self.params.on_change(self._on_params)
         self.rejections = RejectionCounter(self, "operator targets")
-        self._zmp_ref: np.ndarray | None = None
-        self._measured_zmp: np.ndarray | None = None
-        self._wrenches: tuple[bool, bool] | None = None
-        self._floors: ct.FloorHeights | None = None
-        self._last_output: ct.WholeBodyTargets | None = None
-        self._last_t_s: float | None = None
+        self.lockstep = is_lockstep(self)
+        same = Exact(period_ns) if self.lockstep else Latest()
+        previous = Exact(period_ns, lag_ns=period_ns) if self.lockstep else Latest()
+        rules = {"targets": same, "command": previous, "sensors": same, "stabilizer": previous}
+        if c.use_floor_heights:
+            rules["floors"] = same
+        self.inbox = Inbox("targets", rules)
+        topics = {"targets": OPERATOR_TOPIC, "command": COMMAND_TOPIC,
+                  "sensors": SENSORS_TOPIC, "stabilizer": STABILIZER_TOPIC,
+                  "floors": FLOOR_TOPIC}  # fmt: skip
+        guard_s = c.lockstep.deadlock_guard_s if self.lockstep else None
+        self.pump = LockstepPump(self, self.inbox, self._run, guard_s, topics)
+        self._received_ns = 0
+        self._last_msg: WholeBodyTargets | None = None
         self._seq = 0
-        self._out = self.create_publisher(WholeBodyTargets, ASSISTED_TOPIC, STREAM_QOS)
-        self._state = self.create_publisher(BalanceState, STATE_TOPIC, STREAM_QOS)
+        qos = stream_qos(self)
+        self._out = self.create_publisher(WholeBodyTargets, ASSISTED_TOPIC, qos)
+        self._state = self.create_publisher(BalanceState, STATE_TOPIC, qos)
         self._subs = [
-            self.create_subscription(
-                WholeBodyTargets, OPERATOR_TOPIC, self._on_targets, STREAM_QOS
-            ),
-            self.create_subscription(WholeBodyCommand, COMMAND_TOPIC, self._on_command, STREAM_QOS),
-            self.create_subscription(SlaveSensors, SENSORS_TOPIC, self._on_sensors, STREAM_QOS),
-            self.create_subscription(
-                StabilizerState, STABILIZER_TOPIC, self._on_stabilizer, STREAM_QOS
-            ),
-            self.create_subscription(FloorHeights, FLOOR_TOPIC, self._on_floor, STREAM_QOS),
+            self.create_subscription(WholeBodyTargets, OPERATOR_TOPIC, self._on_targets, qos),
+            self.create_subscription(WholeBodyCommand, COMMAND_TOPIC, self._on_command, qos),
+            self.create_subscription(SlaveSensors, SENSORS_TOPIC, self._on_sensors, qos),
+            self.create_subscription(StabilizerState, STABILIZER_TOPIC, self._on_stabilizer, qos),
         ]
-        self._watchdog = self.create_timer(1.0 / c.rate_hz, self._on_watchdog)
+        if c.use_floor_heights:
+            self._subs.append(
+                self.create_subscription(FloorHeights, FLOOR_TOPIC, self._on_floor, qos)
+            )
+        if not self.lockstep:
+            self._watchdog = self.create_timer(1.0 / c.rate_hz, self._on_watchdog)
         self.get_logger().info(f"COM limit {c.limit_mode}, unknown terrain {c.unknown_terrain}")
 
     def _on_params(self, config: BalanceAssistNodeConfig) -> None:
@@ -131,82 +150,62 @@ class BalanceAssistNode(Node):
                                            b.unknown_terrain_landing_speed_mps,
                                            b.unknown_terrain_com_cutoff_hz)  # fmt: skip
 
-    # --- feedback ---------------------------------------------------------------
+    # --- inputs -----------------------------------------------------------------
+    def _on_targets(self, msg: WholeBodyTargets) -> None:
+        self._received_ns = wall_ns()
+        data = from_msg(msg)
+        self.pump.put("targets", data.stamp_ns, data)
+
     def _on_command(self, msg: WholeBodyCommand) -> None:
-        self._zmp_ref = xyz(msg.zmp_ref)
+        self.pump.put("command", ns_from_time(msg.header.stamp), xyz(msg.zmp_ref))
 
     def _on_sensors(self, msg: SlaveSensors) -> None:
-        self._wrenches = (bool(msg.left_foot.in_contact), bool(msg.right_foot.in_contact))
+        contacts = (bool(msg.left_foot.in_contact), bool(msg.right_foot.in_contact))
+        self.pump.put("sensors", ns_from_time(msg.header.stamp), contacts)
 
     def _on_stabilizer(self, msg: StabilizerState) -> None:
-        self._measured_zmp = xyz(msg.zmp_measured) if msg.zmp_measured_valid else None
+        zmp = xyz(msg.zmp_measured) if msg.zmp_measured_valid else None
+        self.pump.put("stabilizer", ns_from_time(msg.header.stamp), zmp)
 
     def _on_floor(self, msg: FloorHeights) -> None:
-        self._floors = from_msg(msg)
-
-    def _contacts(self) -> MeasuredContacts | None:
-        if self._wrenches is None and self._floors is None:
-            return None
-        left, right = self._wrenches if self._wrenches is not None else (True, True)
-        f = self._floors
-        return MeasuredContacts(
-            right_in_contact=right, left_in_contact=left,
-            right_floor_height_m=f.right_floor_height_m if f else 0.0,
-            left_floor_height_m=f.left_floor_height_m if f else 0.0,
-        )  # fmt: skip
+        self.pump.put("floors", ns_from_time(msg.header.stamp), from_msg(msg))
 
     # --- cycles -----------------------------------------------------------------
-    def _dt_s(self, t_s: float) -> float:
-        period_s = 1.0 / self.params.config.rate_hz
-        return period_s if self._last_t_s is None else max(t_s - self._last_t_s, 1e-6)
-
-    def _on_targets(self, msg: WholeBodyTargets) -> None:
-        received_ns = wall_ns()
-        data = from_msg(msg)
-        t_s = data.stamp_ns * 1e-9
-        try:
-            assisted, state = self.assist.step(
-                t_s, self._dt_s(t_s), data, self._zmp_ref, self._measured_zmp, self._contacts()
-            )
-        except InputRejected as exc:
-            self.rejections.reject(exc)
-            if self._last_output is not None and (self._last_t_s is None or t_s > self._last_t_s):
-                self._last_t_s = t_s
-                held = replace(self._last_output, stamp_ns=data.stamp_ns, trace=data.trace)
-                self._publish(held, None, received_ns)
+    def _run(self, cycle: Cycle) -> None:
+        if cycle.repeat:
+            if self._last_msg is not None:
+                self._out.publish(self._last_msg)
             return
-        self._last_t_s = t_s
-        self._publish(replace(assisted, stamp_ns=data.stamp_ns, trace=data.trace), state,
-                      received_ns)  # fmt: skip
+        i = cycle.inputs
+        out = self.stage.cycle(cycle.t_ns, i["targets"], i["command"], i["stabilizer"],
+                               i["sensors"], i.get("floors"))  # fmt: skip
+        self._publish(out, self._received_ns)
 
     def _on_watchdog(self) -> None:
         now_ns = self.get_clock().now().nanoseconds
         c = self.params.config
-        if (
-            self._last_t_s is None
-            or now_ns * 1e-9 - self._last_t_s < c.watchdog_periods / c.rate_hz
-        ):
+        last_ns = self.stage.last_ns
+        if last_ns is None or (now_ns - last_ns) / NS_PER_S < c.watchdog_periods / c.rate_hz:
             return
-        t_s = now_ns * 1e-9
-        try:
-            assisted, state = self.assist.step_without_input(
-                t_s, self._dt_s(t_s), self._zmp_ref, self._measured_zmp, self._contacts()
-            )
-        except InputRejected as exc:
-            self.rejections.reject(exc)
-            return
-        self._last_t_s = t_s
-        self._publish(replace(assisted, stamp_ns=now_ns, trace=()), state, wall_ns())
+        i = {name: self.inbox.latest(name) for name in self.inbox.inputs}
+        out = self.stage.cycle_without_input(now_ns, i["command"], i["stabilizer"],
+                                             i["sensors"], i.get("floors"))  # fmt: skip
+        self._publish(out, wall_ns())
 
-    def _publish(self, targets: ct.WholeBodyTargets, state, received_ns: int) -> None:
+    def _publish(self, out: AssistOutput, received_ns: int) -> None:
+        if out.rejection is not None:
+            self.rejections.reject(out.rejection)
+        targets = out.targets
+        if targets is None:
+            return
         self._seq += 1
-        self._last_output = targets
         trace = append_stage(
             targets.trace, self.get_name(), received_ns, wall_ns(), targets.stamp_ns
         )
-        self._out.publish(to_msg(replace(targets, seq=self._seq, trace=trace)))
-        if state is not None:
-            balance = replace(state.to_balance_state(targets.stamp_ns), trace=trace,
+        self._last_msg = to_msg(replace(targets, seq=self._seq, trace=trace))
+        self._out.publish(self._last_msg)
+        if out.state is not None:
+            balance = replace(out.state.to_balance_state(targets.stamp_ns), trace=trace,
                               rejected_inputs=self.rejections.count)  # fmt: skip
             self._state.publish(to_msg(balance))
 

@@ -6,7 +6,9 @@ orchestrator understands:
 
 * 0  clean shutdown (SIGINT/SIGTERM);
 * 2  bad configuration (``ConfigError``: file/key/value printed on one line);
-* 1  anything else (a traceback: a bug; the orchestrator may restart the node).
+* 1  a lockstep stall (``LockstepStall``: the deadlock guard fired; stage, topic
+     and stamp on one line), or anything else (a traceback: a bug; the
+     orchestrator may restart the node).
 """
 
 from __future__ import annotations
@@ -21,8 +23,10 @@ from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from tablis_teleop.core.errors import ConfigError, InputRejected
+from tablis_teleop.core.lockstep import LockstepStall
 
 EXIT_CONFIG_ERROR = 2
+EXIT_FAILURE = 1
 
 # Latest-sample streams: a late sample is worth less than the next one, so no
 # retransmission (as the thesis' ROS link ran in UDP mode).
@@ -87,6 +91,9 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None) -> 
     except ConfigError as exc:
         print(f"configuration error: {exc}", file=sys.stderr, flush=True)
         return EXIT_CONFIG_ERROR
+    except LockstepStall as exc:
+        print(f"error: {exc}", file=sys.stderr, flush=True)
+        return EXIT_FAILURE
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception:

@@ -22,16 +22,14 @@ the latches keep running, so switching the option on with a foot already on
 a step reports that step at once. Off by default: graphs without teleop_mode
 keep detecting.
 
-QoS: best effort like every per-sample stream. Each message carries the whole
-state (both heights and flags) and a new one follows 2 ms later, so a lost
-sample costs nothing, while a reliable stream would queue retransmissions of
-stale heights over the impaired Wi-Fi link; both subscribers (balance_assist,
-tablis_controller) subscribe best effort.
+QoS: lockstep streams (reliable, :mod:`tablis_teleop.nodes.lockstep`; the
+output, which crosses the link to the master, with a deep history) in
+lockstep graphs, best effort in realtime ones.
 
-Rate: one output per sensor sample (500 Hz), stamp = the sample's stamp, so
-it fits the lockstep graph; ``dt`` is the stamp difference clamped to
-[0.5, 5] ``control_period_s``. A sample with the previous sample's stamp (the
-lockstep start-up repeats t = 0) is answered with the previous output.
+Rate: one output per sensor sample (500 Hz), stamp = the sample's stamp, the
+cycle of :class:`~tablis_teleop.core.stages.floor.FloorStage`; ``dt`` is the
+stamp difference clamped to [0.5, 5] ``control_period_s``. A sample with the
+previous sample's stamp is answered with the previous output.
 
 Parameters: robot, control_period_s, only_in_unknown_terrain (false),
 floor.detect_force_n (50 N), floor.release_force_n (30 N),
@@ -41,29 +39,32 @@ Bad input: samples with non-finite joint angles, forces or attitude, a
 non-unit quaternion, missing joints, or a stamp older than the previous one
 are rejected (counted, throttled warning); the last floor heights are
 published again with the sample's stamp (out-of-order samples: nothing is
-published). The output is always finite. A robot YAML that does not load
+published, counted as rejected). The output is always finite. A robot YAML that does not load
 ends the process with exit code 2 naming the file and key.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
-import numpy as np
 from rclpy.node import Node
 from tablis_interfaces.msg import FloorHeights, SlaveSensors, TeleopMode
 
 from tablis_teleop.conversions import append_stage, from_msg, to_msg
-from tablis_teleop.core import types as ct
 from tablis_teleop.core.config import param
 from tablis_teleop.core.errors import InputRejected
 from tablis_teleop.core.kinematics.robot_model import load_robot
-from tablis_teleop.core.perception.floor_height import (
-    FloorEstimate,
-    FloorHeightConfig,
-    FloorHeightDetector,
+from tablis_teleop.core.lockstep import Cycle, Exact, Inbox, Latest
+from tablis_teleop.core.perception.floor_height import FloorHeightConfig
+from tablis_teleop.core.stages.floor import FloorStage
+from tablis_teleop.nodes.base import RejectionCounter, run_node, wall_ns
+from tablis_teleop.nodes.lockstep import (
+    LockstepConfig,
+    LockstepPump,
+    is_lockstep,
+    link_output_qos,
+    stream_qos,
 )
-from tablis_teleop.nodes.base import STREAM_QOS, RejectionCounter, clamped_dt_s, run_node, wall_ns
 from tablis_teleop.nodes.params import declare_params
 from tablis_teleop.nodes.teleop_mode import MODE_QOS, MODE_TOPIC
 
@@ -81,6 +82,7 @@ class FloorHeightDetectorConfig:
         False, "report detections only while /teleop/mode has UNKNOWN_TERRAIN on"
     )
     floor: FloorHeightConfig = field(default_factory=FloorHeightConfig)
+    lockstep: LockstepConfig = field(default_factory=LockstepConfig)
 
 
 CONFIG = FloorHeightDetectorConfig
@@ -93,12 +95,22 @@ class FloorHeightDetectorNode(Node):
         super().__init__("floor_height_detector", **kwargs)
         self.config = declare_params(self, FloorHeightDetectorConfig).config
         c = self.config
-        self.detector = FloorHeightDetector(load_robot(c.robot), c.floor)
+        period_ns = round(c.control_period_s * 1e9)
+        self.stage = FloorStage(load_robot(c.robot), period_ns, c.floor)
+        self.detector = self.stage.detector
         self.rejections = RejectionCounter(self, "sensor sample")
-        self._last_stamp_ns: int | None = None
         self._reporting = not c.only_in_unknown_terrain
-        self._pub = self.create_publisher(FloorHeights, FLOOR_TOPIC, STREAM_QOS)
-        self.create_subscription(SlaveSensors, SENSORS_TOPIC, self._on_sensors, STREAM_QOS)
+        self.lockstep = is_lockstep(self)
+        rule = Exact(period_ns) if self.lockstep else Latest()
+        guard_s = c.lockstep.deadlock_guard_s if self.lockstep else None
+        self.pump = LockstepPump(
+            self, Inbox("sensors", {"sensors": rule}), self._run, guard_s,
+            {"sensors": SENSORS_TOPIC},
+        )  # fmt: skip
+        self._received_ns = 0
+        self._last_msg: FloorHeights | None = None
+        self._pub = self.create_publisher(FloorHeights, FLOOR_TOPIC, link_output_qos(self))
+        self.create_subscription(SlaveSensors, SENSORS_TOPIC, self._on_sensors, stream_qos(self))
         if c.only_in_unknown_terrain:
             self.create_subscription(TeleopMode, MODE_TOPIC, self._on_mode, MODE_QOS)
         self.get_logger().info(
@@ -110,37 +122,28 @@ class FloorHeightDetectorNode(Node):
         self._reporting = bool(msg.unknown_terrain)
 
     def _on_sensors(self, msg: SlaveSensors) -> None:
-        received_ns = wall_ns()
+        self._received_ns = wall_ns()
         sensors = from_msg(msg)
-        stamp_ns = sensors.stamp_ns
-        last = self._last_stamp_ns
-        if last is not None and stamp_ns < last:
-            self.rejections.reject(InputRejected("header.stamp", stamp_ns, f"older than {last}"))
+        last = self.pump.inbox.last_ns
+        if last is not None and sensors.stamp_ns < last:
+            reason = f"older than {last}"
+            self.rejections.reject(InputRejected("header.stamp", sensors.stamp_ns, reason))
             return
-        if last is None or stamp_ns > last:
-            dt_s = clamped_dt_s(stamp_ns, last, self.config.control_period_s)
-            fz = np.array([sensors.left_foot.force_local_n[2], sensors.right_foot.force_local_n[2]])
-            try:
-                self.detector.step(sensors.joint_names, sensors.positions_rad,
-                                   sensors.imu.orientation_xyzw, fz, dt_s)  # fmt: skip
-            except InputRejected as exc:
-                self.rejections.reject(exc)
-            self._last_stamp_ns = stamp_ns
-        self._publish(self.detector.last, sensors, received_ns)
+        self.pump.put("sensors", sensors.stamp_ns, sensors)
 
-    def _publish(self, estimate: FloorEstimate, sensors, received_ns: int) -> None:
-        trace = append_stage(sensors.trace, self.get_name(), received_ns, wall_ns(),
-                             sensors.stamp_ns)  # fmt: skip
-        if self._reporting:
-            left, right = (float(v) for v in estimate.floor_height_m)
-            detected = estimate.detected
-        else:
-            left = right = self.config.floor.default_floor_height_m
-            detected = (False, False)
-        self._pub.publish(to_msg(ct.FloorHeights(
-            stamp_ns=sensors.stamp_ns, left_floor_height_m=left, right_floor_height_m=right,
-            left_detected=detected[0], right_detected=detected[1], trace=trace,
-        )))  # fmt: skip
+    def _run(self, cycle: Cycle) -> None:
+        if cycle.repeat:
+            if self._last_msg is not None:
+                self._pub.publish(self._last_msg)
+            return
+        out = self.stage.cycle(cycle.inputs["sensors"], self._reporting)
+        if out.rejection is not None:
+            self.rejections.reject(out.rejection)
+        floors = out.floors
+        trace = append_stage(floors.trace, self.get_name(), self._received_ns, wall_ns(),
+                             floors.stamp_ns)  # fmt: skip
+        self._last_msg = to_msg(replace(floors, trace=trace))
+        self._pub.publish(self._last_msg)
 
 
 def main(args: list[str] | None = None) -> int:

@@ -10,10 +10,12 @@ Topics:
     out  /slave/ik_state              IkState: residual per constraint, iterations,
                                       spline duration, compute time
 
-Rate: one cycle per received targets sample (the tracker runs at 500 Hz);
-``dt`` is the difference of consecutive target stamps, clamped to
-[0.5, max_dt_periods] x 1/rate_hz, so the node runs identically on sim time
-(lockstep: the output carries the input's stamp) and on wall time.
+Rate: one cycle per received targets sample (the tracker runs at 500 Hz), the
+cycle of :class:`~tablis_teleop.core.stages.ik.IkStage`; ``dt`` is the
+difference of consecutive target stamps, clamped to [0.5, max_dt_periods] x
+1/rate_hz, and the output carries the input's stamp, so the node runs
+identically on sim time (lockstep: reliable streams, every sample handled
+in stamp order; :mod:`tablis_teleop.nodes.lockstep`) and on wall time.
 
 Parameters: robot (config/robots/<robot>.yaml or a path), rate_hz,
 iterations_per_cycle, smoother_rule (thesis | peak_limited), max_dt_periods,
@@ -37,7 +39,7 @@ process with a configuration error (exit 2) naming the file and key.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 from rclpy.node import Node
 from tablis_interfaces.msg import IkState, TeleopMode, WholeBodyCommand, WholeBodyTargets
@@ -49,21 +51,17 @@ from tablis_teleop.conversions import (
     to_msg,
     trace_to_msg,
 )
-from tablis_teleop.core import types as ct
 from tablis_teleop.core.config import param
 from tablis_teleop.core.errors import InputRejected
-from tablis_teleop.core.kinematics.dual_arm import DualArmConfig, DualArmCoupler
-from tablis_teleop.core.kinematics.pipeline import IkSmootherPipeline, PipelineConfig
+from tablis_teleop.core.kinematics.dual_arm import DualArmConfig
+from tablis_teleop.core.kinematics.pipeline import PipelineConfig
 from tablis_teleop.core.kinematics.robot_model import load_robot
 from tablis_teleop.core.kinematics.smoother import SmootherConfig
-from tablis_teleop.core.kinematics.whole_body_ik import IkConfig, ik_targets_from_whole_body_targets
-from tablis_teleop.nodes.base import (
-    STREAM_QOS,
-    RejectionCounter,
-    clamped_dt_s,
-    run_node,
-    wall_ns,
-)
+from tablis_teleop.core.kinematics.whole_body_ik import IkConfig
+from tablis_teleop.core.lockstep import Cycle, Exact, Inbox, Latest
+from tablis_teleop.core.stages.ik import IkStage
+from tablis_teleop.nodes.base import RejectionCounter, run_node, wall_ns
+from tablis_teleop.nodes.lockstep import LockstepConfig, LockstepPump, is_lockstep, stream_qos
 from tablis_teleop.nodes.params import declare_params
 from tablis_teleop.nodes.teleop_mode import MODE_QOS, MODE_TOPIC
 
@@ -83,6 +81,7 @@ class IkSmootherNodeConfig:
     max_dt_periods: float = param(5.0, "largest dt used, in nominal periods", lo=1.0, hi=100.0)
     floor_height_m: float = param(0.0, "floor height for the ZMP reference (m)", lo=-1.0, hi=1.0)
     dual_arm_release_blend_s: float = param(0.5, "dual-arm release blend time (s)", lo=0.0, hi=10.0)
+    lockstep: LockstepConfig = field(default_factory=LockstepConfig)
 
 
 CONFIG = IkSmootherNodeConfig
@@ -100,18 +99,25 @@ class IkSmootherNode(Node):
             ik=IkConfig(iterations_per_cycle=c.iterations_per_cycle),
             smoother=SmootherConfig(duration_rule=c.smoother_rule),
         )
-        self.pipeline = IkSmootherPipeline(self.robot, pipeline_config)
+        period_ns = round(1e9 / c.rate_hz)
+        self.stage = IkStage(
+            self.robot, period_ns, pipeline_config, c.max_dt_periods, c.floor_height_m,
+            DualArmConfig(release_blend_s=c.dual_arm_release_blend_s),
+        )  # fmt: skip
+        self.pipeline = self.stage.pipeline
         self.rejections = RejectionCounter(self, "assisted targets")
-        self.dual_arm = DualArmCoupler(DualArmConfig(release_blend_s=c.dual_arm_release_blend_s))
         self.dual_arm_on = False
-        self._last_stamp_ns: int | None = None
-        self._last_command: ct.WholeBodyCommand | None = None
-        self._seq = 0
-        self._cmd_pub = self.create_publisher(WholeBodyCommand, COMMAND_TOPIC, STREAM_QOS)
-        self._state_pub = self.create_publisher(IkState, STATE_TOPIC, STREAM_QOS)
-        self._sub = self.create_subscription(
-            WholeBodyTargets, TARGETS_TOPIC, self._on_targets, STREAM_QOS
-        )
+        self.lockstep = is_lockstep(self)
+        rule = Exact(period_ns) if self.lockstep else Latest()
+        self.inbox = Inbox("targets", {"targets": rule})
+        guard_s = c.lockstep.deadlock_guard_s if self.lockstep else None
+        self.pump = LockstepPump(self, self.inbox, self._run, guard_s, {"targets": TARGETS_TOPIC})
+        self._received_ns = 0
+        self._last_msg: WholeBodyCommand | None = None
+        qos = stream_qos(self)
+        self._cmd_pub = self.create_publisher(WholeBodyCommand, COMMAND_TOPIC, qos)
+        self._state_pub = self.create_publisher(IkState, STATE_TOPIC, qos)
+        self._sub = self.create_subscription(WholeBodyTargets, TARGETS_TOPIC, self._on_targets, qos)
         self._mode_sub = self.create_subscription(TeleopMode, MODE_TOPIC, self._on_mode, MODE_QOS)
         self.get_logger().info(
             f"robot {self.robot.config.name}: {self.robot.n_joints} joints, "
@@ -119,31 +125,32 @@ class IkSmootherNode(Node):
         )
 
     def _on_targets(self, msg: WholeBodyTargets) -> None:
-        received_ns = wall_ns()
+        self._received_ns = wall_ns()
         data = from_msg(msg)
-        stamp_ns, trace = data.stamp_ns, data.trace
-        t0 = time.perf_counter()
-        try:
-            if self._last_stamp_ns is not None and stamp_ns <= self._last_stamp_ns:
-                raise InputRejected("header.stamp", stamp_ns, "not newer than the previous sample")
-            targets = ik_targets_from_whole_body_targets(data.validated())
-            dt = clamped_dt_s(
-                stamp_ns, self._last_stamp_ns, 1.0 / self.config.rate_hz,
-                self.config.max_dt_periods,
-            )  # fmt: skip
-            targets = self.dual_arm.apply(targets, self.dual_arm_on, dt)
-            out = self.pipeline.step(targets, dt, self.config.floor_height_m)
-        except InputRejected as exc:
-            self.rejections.reject(exc)
-            if self._last_command is not None and stamp_ns > (self._last_stamp_ns or 0):
-                self._publish_hold(stamp_ns, trace, received_ns)
+        if self.inbox.last_ns is not None and data.stamp_ns < self.inbox.last_ns:
+            self.rejections.reject(InputRejected("header.stamp", data.stamp_ns,
+                                                 "older than the previous sample"))  # fmt: skip
+        self.pump.put("targets", data.stamp_ns, data)
+
+    def _run(self, cycle: Cycle) -> None:
+        if cycle.repeat:
+            if self._last_msg is not None:
+                self._cmd_pub.publish(self._last_msg)
             return
+        targets = cycle.inputs["targets"]
+        t0 = time.perf_counter()
+        out = self.stage.cycle(cycle.t_ns, targets, self.dual_arm_on)
         compute_s = time.perf_counter() - t0
-        self._last_stamp_ns = stamp_ns
-        command = out.command(self.robot.joint_names, stamp_ns, self._seq, trace)
-        self._last_command = command
-        self._publish(command, received_ns)
-        self._publish_state(stamp_ns, out, compute_s, received_ns, trace)
+        if out.rejection is not None:
+            self.rejections.reject(out.rejection)
+        if out.command is None:
+            return
+        trace = append_stage(out.command.trace, self.get_name(), self._received_ns, wall_ns(),
+                             cycle.t_ns)  # fmt: skip
+        self._last_msg = to_msg(replace(out.command, trace=trace))
+        self._cmd_pub.publish(self._last_msg)
+        if out.pipeline is not None:
+            self._publish_state(cycle.t_ns, out.pipeline, compute_s, trace)
 
     def _on_mode(self, msg: TeleopMode) -> None:
         mode = from_msg(msg)
@@ -151,22 +158,7 @@ class IkSmootherNode(Node):
             self.get_logger().info(f"dual-arm mode {'on' if mode.dual_arm else 'off'}")
         self.dual_arm_on = bool(mode.dual_arm)
 
-    def _publish(self, command: ct.WholeBodyCommand, received_ns: int) -> None:
-        self._seq += 1
-        trace = append_stage(
-            command.trace, self.get_name(), received_ns, wall_ns(), command.stamp_ns
-        )
-        self._cmd_pub.publish(to_msg(replace(command, seq=self._seq, trace=trace)))
-
-    def _publish_hold(self, stamp_ns: int, trace: tuple, received_ns: int) -> None:
-        assert self._last_command is not None
-        self._last_stamp_ns = stamp_ns
-        last = self._last_command
-        held = replace(last, stamp_ns=stamp_ns, velocities_radps=0.0 * last.velocities_radps,
-                       trace=trace)  # fmt: skip
-        self._publish(held, received_ns)
-
-    def _publish_state(self, stamp_ns, out, compute_s, received_ns, trace) -> None:
+    def _publish_state(self, stamp_ns, out, compute_s, trace) -> None:
         names = sorted(out.ik.residuals)
         msg = IkState(
             constraint_names=names,
@@ -178,9 +170,7 @@ class IkSmootherNode(Node):
             rejected_inputs=self.rejections.count,
         )  # fmt: skip
         msg.header = header(stamp_ns)
-        msg.trace = trace_to_msg(
-            append_stage(trace, self.get_name(), received_ns, wall_ns(), stamp_ns)
-        )
+        msg.trace = trace_to_msg(trace)
         self._state_pub.publish(msg)
 
 

@@ -27,16 +27,21 @@ countdown_s, blend_s, input_timeout_s, teleport_distance_m,
 max_tracker_speed_mps, swap_guard, swap_margin_m, lift_force_n, land_force_n).
 
 Timing: with ``use_sim_time`` (lockstep) exactly one sample per control
-period (``1/rate_hz`` of sim time, periods at whole multiples of it): the
-first /clock message in a period triggers the cycle, stamped with exactly
-that clock time, so downstream stages (and the stabilizer waiting for the
-command stamped t) match stamps; later /clock messages in the same period
-(finer sim steps, repeats) are ignored; a clock that goes back (sim
-restart) restarts the tracker. Otherwise a wall-rate timer at ``rate_hz`` stamps with ROS time.
-The source and tracker time is the time since the first cycle. Source
-tablis: the cycle still runs on this node's clock (the slave's), one sample
-per period with the newest master state received; the master's own clock
-is not followed, and a master stream that stops is a dropout.
+period (``1/rate_hz`` of sim time, periods at whole multiples of it): a /clock
+message at a period's time (within 1 % of a period: a sim clock computed in
+floating point is put on the grid) triggers the cycle, stamped with exactly
+that time, so downstream stages match stamps; other /clock messages (finer
+sim steps, repeats) are ignored; a clock that goes back (sim restart)
+restarts the tracker. Otherwise a wall-rate timer at ``rate_hz`` stamps with
+ROS time. The source and tracker time is the time since the first cycle
+(:class:`~tablis_teleop.core.stages.tracker.TrackerStage`). Source tablis:
+the cycle runs on this node's clock (the slave's); the master state it uses
+is, with the emulated link in sim time (``lockstep.link_mode`` sim), the
+newest one the link delivered by t — the cycle waits until no later one can
+still be due (:class:`~tablis_teleop.core.network.sim_link.SimLink`; the
+master's states come every ``master_state_period_s``); otherwise (wall-time
+link, realtime) the newest one received. A master stream that stops is a
+dropout.
 
 Bad input (the tracker core): non-finite or non-unit poses, negative forces
 and trackers jumping > 0.3 m are rejected (counted, throttled warning) and
@@ -53,12 +58,11 @@ IDLE / SYNC / HOLD / ESTOP onto the tracker, for whoever serves /teleop/set_mode
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 from rclpy.publisher import Publisher
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Trigger
 from tablis_interfaces.msg import MasterState, WholeBodyTargets
@@ -68,6 +72,8 @@ from tablis_teleop.conversions import append_stage, from_msg, header, ns_from_ti
 from tablis_teleop.core.config import param
 from tablis_teleop.core.kinematics.robot_model import load_robot
 from tablis_teleop.core.kinematics.whole_body_ik import targets_from_posture
+from tablis_teleop.core.lockstep import Cycle, Exact, Inbox, Latest
+from tablis_teleop.core.network.profiles import Direction
 from tablis_teleop.core.operator.source import SOURCE_KINDS, make_source
 from tablis_teleop.core.operator.tablis_source import TablisSource, TablisSourceConfig
 from tablis_teleop.core.operator.tracker import (
@@ -77,17 +83,22 @@ from tablis_teleop.core.operator.tracker import (
     TrackerOutput,
     TrackerPhase,
 )
-from tablis_teleop.nodes.base import RELIABLE_QOS, STREAM_QOS, RejectionCounter, run_node, wall_ns
+from tablis_teleop.core.stages.tracker import TrackerStage, TrackerStageOutput
+from tablis_teleop.nodes.base import RELIABLE_QOS, RejectionCounter, run_node, wall_ns
+from tablis_teleop.nodes.lockstep import (
+    LockstepConfig,
+    LockstepPump,
+    is_lockstep,
+    link_input_qos,
+    remote_rule,
+    stream_qos,
+)
 from tablis_teleop.nodes.params import declare_params
 
 TARGETS_TOPIC = "/operator/targets"
 STATUS_TOPIC = "/operator/status"
 CLOCK_TOPIC = "/clock"
 MASTER_STATE_TOPIC = "/master/state"
-# Best effort matches any /clock publisher; a few deep so a burst is not lost.
-CLOCK_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.BEST_EFFORT
-)
 _MODES = {
     SetTeleopMode.Request.IDLE: TrackerMode.IDLE,
     SetTeleopMode.Request.SYNC: TrackerMode.SYNC,
@@ -108,8 +119,12 @@ class OperatorTrackerNodeConfig:
     robot: str = param("talos", "robot YAML: config/robots/<name>.yaml or a path")
     rate_hz: float = param(500.0, "control rate (Hz)", lo=1.0, hi=2000.0)
     status_rate_hz: float = param(10.0, "status publish rate (Hz)", lo=0.1, hi=100.0)
+    master_state_period_s: float = param(
+        0.002, "source tablis: the master's MasterState period (s)", lo=0.0005, hi=1.0
+    )
     tracker: TrackerConfig = field(default_factory=TrackerConfig)
     tablis: TablisSourceConfig = field(default_factory=TablisSourceConfig)
+    lockstep: LockstepConfig = field(default_factory=LockstepConfig)
 
 
 CONFIG = OperatorTrackerNodeConfig
@@ -144,28 +159,31 @@ class OperatorTrackerNode(Node):
         )
         robot = load_robot(c.robot)
         self.tracker = OperatorTracker(targets_from_posture(robot, robot.q_initial), c.tracker)
+        self.stage = TrackerStage(self.tracker, self.source)
         self.rejections = RejectionCounter(self, "operator samples")
         self._period_ns = round(1e9 / c.rate_hz)
         self._status_every = max(1, round(c.rate_hz / c.status_rate_hz))
-        self._t0_ns: int | None = None
-        self._last_ns: int | None = None
-        self._last_period = -1
         self._last_out: TrackerOutput | None = None
-        self._seq = 0
-        self._pub = self.create_publisher(WholeBodyTargets, TARGETS_TOPIC, STREAM_QOS)
+        self._last_msg: WholeBodyTargets | None = None
+        self.master_age_s = float("nan")  # this cycle's stamp − the used master sample's stamp
+        self.master_states_received = 0
+        self._tablis = self.source if isinstance(self.source, TablisSource) else None
+        self.lockstep = is_lockstep(self)
+        qos = stream_qos(self)
+        self._pub = self.create_publisher(WholeBodyTargets, TARGETS_TOPIC, qos)
         self._status_pub = self.create_publisher(DiagnosticArray, STATUS_TOPIC, RELIABLE_QOS)
         self._calibrate_srv = self.create_service(Trigger, "~/calibrate", self._on_calibrate)
-        self.master_age_s = float("nan")  # this cycle's stamp − the used master sample's stamp
-        self._tablis = self.source if isinstance(self.source, TablisSource) else None
+        self.pump = LockstepPump(
+            self, self._make_inbox(), self._run,
+            c.lockstep.deadlock_guard_s if self.lockstep else None,
+            {"clock": CLOCK_TOPIC, "master_state": MASTER_STATE_TOPIC},
+        )  # fmt: skip
         if self._tablis is not None:
             self._master_sub = self.create_subscription(
-                MasterState, MASTER_STATE_TOPIC, self._on_master_state, STREAM_QOS
-            )
-        self.lockstep = bool(self.get_parameter("use_sim_time").value)
+                MasterState, MASTER_STATE_TOPIC, self._on_master_state, link_input_qos(self),
+            )  # fmt: skip
         if self.lockstep:
-            self._clock_sub = self.create_subscription(
-                Clock, CLOCK_TOPIC, self._on_clock, CLOCK_QOS
-            )
+            self._clock_sub = self.create_subscription(Clock, CLOCK_TOPIC, self._on_clock, qos)
         else:
             self._timer = self.create_timer(1.0 / c.rate_hz, self._on_timer)
         self.get_logger().info(
@@ -174,50 +192,69 @@ class OperatorTrackerNode(Node):
             f"countdown {c.tracker.countdown_s:g} s, scale {c.tracker.scale:g}"
         )
 
+    def _make_inbox(self) -> Inbox:
+        rules: dict = {"clock": Exact(self._period_ns) if self.lockstep else Latest()}
+        if self._tablis is not None:
+            period_ns = round(self.config.master_state_period_s * 1e9)
+            rules["master_state"] = remote_rule(
+                self, self.config.lockstep, MASTER_STATE_TOPIC, Direction.FORWARD, period_ns
+            )
+        return Inbox("clock", rules)
+
+    @property
+    def _t0_ns(self) -> int | None:
+        return self.stage.t0_ns
+
+    @property
+    def _last_ns(self) -> int | None:
+        return self.stage.last_ns
+
     # ------------------------------------------------------------------ inputs
     def _on_master_state(self, msg: MasterState) -> None:
-        if self._tablis is not None:
-            self._tablis.push(from_msg(msg))
+        self.master_states_received += 1
+        state = from_msg(msg)
+        self.pump.put("master_state", state.stamp_ns, state)
 
     # ------------------------------------------------------------------ timing
     def _on_timer(self) -> None:
-        self._cycle(self.get_clock().now().nanoseconds)
+        now_ns = self.get_clock().now().nanoseconds
+        master = self.pump.inbox.latest("master_state") if self._tablis is not None else None
+        self._cycle(now_ns, master)
 
     def _on_clock(self, msg: Clock) -> None:
         t_ns = ns_from_time(msg.clock)
         # Control periods are whole multiples of the period in sim time; 1 % slack
         # absorbs a sim clock computed in floating point.
         period = (t_ns + self._period_ns // 100) // self._period_ns
-        if self._last_ns is not None:
-            if t_ns < self._last_ns:
-                self.get_logger().warning(f"/clock went back to {t_ns} ns: restarting the tracker")
-                self._t0_ns = self._last_ns = None
-                self.tracker.reset()
-                if self._tablis is not None:
-                    self._tablis.reset()
-            elif period <= self._last_period:
-                return  # same control period (finer sim steps, repeats)
-        self._last_period = period
-        self._cycle(t_ns)
+        grid_ns = period * self._period_ns
+        if abs(t_ns - grid_ns) > self._period_ns // 100:
+            return  # a finer sim step
+        last = self.pump.inbox.last_ns
+        if last is not None and grid_ns < last:
+            self.get_logger().warning(f"/clock went back to {t_ns} ns: restarting the tracker")
+            self.pump.reset(self._make_inbox())
+        self.pump.put("clock", grid_ns, None)
 
-    def _cycle(self, stamp_ns: int) -> None:
-        if self._t0_ns is None:
-            self._t0_ns = stamp_ns
-        self._last_ns = stamp_ns
-        t_s = (stamp_ns - self._t0_ns) * 1e-9
-        out = self.tracker.step(t_s, self.source.sample(t_s))
-        if self._tablis is not None and self._tablis.sample_stamp_ns is not None:
-            self.master_age_s = (stamp_ns - self._tablis.sample_stamp_ns) * 1e-9
+    def _run(self, cycle: Cycle) -> None:
+        if cycle.repeat:
+            if self._last_msg is not None:
+                self._publish(self._pub, self._last_msg)
+            return
+        self._cycle(cycle.t_ns, cycle.inputs.get("master_state"))
+
+    def _cycle(self, stamp_ns: int, master_state) -> None:
+        trace = append_stage((), self.get_name(), 0, wall_ns(), stamp_ns)
+        result: TrackerStageOutput = self.stage.cycle(stamp_ns, master_state, trace)
+        out = result.out
+        self.master_age_s = result.master_age_s
         if out.rejection is not None:
             self.rejections.reject(out.rejection)
         self._log_transition(out)
         self._last_out = out
-        self._seq += 1
-        trace = append_stage((), self.get_name(), 0, wall_ns(), stamp_ns)
-        targets = replace(out.targets, stamp_ns=stamp_ns, seq=self._seq, trace=trace)
-        self._publish(self._pub, to_msg(targets))
-        if (self._seq - 1) % self._status_every == 0:
-            self._publish_status(stamp_ns, t_s, out)
+        self._last_msg = to_msg(out.targets)
+        self._publish(self._pub, self._last_msg)
+        if (self.stage.seq - 1) % self._status_every == 0:
+            self._publish_status(stamp_ns, result.t_s, out)
 
     def _publish(self, publisher: Publisher, msg: object) -> None:
         try:
@@ -270,11 +307,11 @@ class OperatorTrackerNode(Node):
             "feet_swapped": str(out.feet_swapped).lower(),
             "source": self.source.description,
             "source_finished": str(self.source.finished(t_s)).lower(),
-            "seq": str(self._seq),
+            "seq": str(self.stage.seq),
         }
         if self._tablis is not None:
             values["master_sample_age_s"] = f"{self.master_age_s:.4f}"
-            values["master_states_received"] = str(self._tablis.pushed)
+            values["master_states_received"] = str(self.master_states_received)
         warn = out.dropout or out.hands_swapped or out.feet_swapped or out.rejection is not None
         status = DiagnosticStatus(
             level=DiagnosticStatus.WARN if warn else DiagnosticStatus.OK,

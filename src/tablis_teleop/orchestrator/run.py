@@ -185,6 +185,13 @@ def _base_env(graph: Graph, domain_id: int, run_dir: Path) -> dict[str, str]:
         "RCUTILS_COLORIZED_OUTPUT": "0",
         "RCUTILS_CONSOLE_OUTPUT_FORMAT": "[{severity}] {message}",
         "ROS_LOG_DIR": str(run_dir / "ros_logs"),
+        # Reproducible runs: string hashing (set iteration order) fixed in every process,
+        # and one BLAS/OpenMP thread per process (deterministic sums; on 2 cores the
+        # node processes are the parallelism).
+        "PYTHONHASHSEED": "0",
+        "OMP_NUM_THREADS": "1",
+        "OPENBLAS_NUM_THREADS": "1",
+        "MKL_NUM_THREADS": "1",
     })  # fmt: skip
     if graph.multi_host:
         # Inside the namespaces discovery must cross the emulated link, and

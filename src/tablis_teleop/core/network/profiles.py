@@ -395,6 +395,17 @@ def load_profile(path: str | Path) -> LinkProfile:
 # --------------------------------------------------------------------------- model
 
 
+# Lower bound of the unit jitter of each distribution (normal has none: -inf).
+_UNIT_JITTER_LOWER_BOUND = {
+    "none": 0.0,
+    "normal": -math.inf,
+    "uniform": -math.sqrt(3.0),
+    # (Lomax - mean) / std is bounded below by -mean / std = -sqrt((a - 2) / a).
+    "pareto": -math.sqrt((PARETO_SHAPE - 2.0) / PARETO_SHAPE),
+    "paretonormal": -math.inf,
+}
+
+
 def _unit_jitter(rng: np.random.Generator, distribution: str, n: int) -> np.ndarray:
     """Draw ``n`` zero-mean, unit-variance jitter samples of ``distribution``."""
     if distribution == "none":
@@ -449,12 +460,18 @@ class LinkModel:
     whatever the interleaving of the two directions.
     """
 
-    def __init__(self, profile: LinkProfile, seed: int) -> None:
-        """Create the model; ``seed`` (>= 0) fixes every random choice."""
-        if seed < 0:
-            raise ValueError(f"seed must be >= 0, got {seed}")
+    def __init__(self, profile: LinkProfile, seed: int, stream: int = 0) -> None:
+        """Create the model; ``seed`` (>= 0) fixes every random choice.
+
+        ``stream`` (>= 0) selects independent per-frame draws (jitter, loss) for
+        one of several message streams sharing the link, while stalls, load
+        periods and outages, which belong to the link, depend on ``seed`` only.
+        """
+        if seed < 0 or stream < 0:
+            raise ValueError(f"seed and stream must be >= 0, got {seed}, {stream}")
         self.profile = profile
         self.seed = seed
+        self.stream = stream
         # Outage times are counted from here (model time, s); see module doc.
         self.schedule_origin_s = 0.0
         self._stall_cache: dict[int, list[tuple[float, float]]] = {}
@@ -462,7 +479,8 @@ class LinkModel:
 
     def reset(self) -> None:
         """Forget all frames; the model behaves as freshly created."""
-        children = np.random.SeedSequence(self.seed).spawn(2)
+        entropy = self.seed if self.stream == 0 else [self.seed, self.stream]
+        children = np.random.SeedSequence(entropy).spawn(2)
         self._dirs = [_DirectionState(np.random.default_rng(child)) for child in children]
         self._stall_cache.clear()
 
@@ -540,6 +558,20 @@ class LinkModel:
         state.last_delivery_s = delivery_s
         state.delivered += 1
         return delivery_s
+
+    def min_delay_s(self, direction: Direction | int) -> float:
+        """A lower bound of every delivery delay in ``direction`` (s): the lookahead.
+
+        Jitter can only shorten the propagation delay down to its
+        distribution's lower bound (normal: unbounded, so 0); queueing,
+        stalls, load and serialisation only add.
+        """
+        profile = self.profile
+        base_ms = profile.delay_ms.get(Direction(direction))
+        if profile.jitter_ms > 0.0:
+            low = _UNIT_JITTER_LOWER_BOUND[profile.distribution]
+            base_ms = max(0.0, base_ms + profile.jitter_ms * low)
+        return base_ms * 1e-3
 
     def outage_at(self, time_s: float) -> Outage | None:
         """The outage covering model time ``time_s``, or None when the link is up."""
