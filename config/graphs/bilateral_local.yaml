@@ -1,13 +1,17 @@
-# bilateral_two_host on one host, without the link (no root needed): the same
-# nodes on loopback. The slave's chain keeps /clock; the master's side runs on
-# /master/clock (tablis_sim publishes it, tablis_controller and the prober are
-# remapped to it) and tablis_sim paces itself on the slave's /clock + 20 ms.
-# Without the link the master trails the slave only by DDS latency x RTF.
+# bilateral_two_host on one host (no root needed): the same nodes on loopback.
+# The slave's chain keeps /clock; the master's side runs on /master/clock
+# (tablis_sim publishes it, tablis_controller and the prober are remapped to
+# it). The link between the two sides is applied in sim time by the stages
+# that receive its streams (--link PROFILE, default ideal: no delay), exactly
+# as across the two emulated hosts: with the same profile and seed both
+# graphs compute the same bits.
 #   ./bringup_scripts/teleop run --graph bilateral_local --duration 20 --record runs/bilateral_local
+#   ./bringup_scripts/teleop run --graph bilateral_local --link delay_150ms --duration 20
 name: bilateral_local
-description: TABLIS master (walking) + humanoid slave on one host, lockstep each, master paced on the slave.
+description: TABLIS master (walking) + humanoid slave on one host, lockstep, the link in sim time.
 clock: lockstep
 robot: talos
+link: {profile: ideal}
 nodes:
   - name: humanoid_sim
     executable: sim.nodes.humanoid_sim
@@ -42,7 +46,7 @@ nodes:
     executable: sim.tablis.nodes.tablis_sim
     params: {mode: lockstep, intent: walk_forward, intent_repeat: true, foot_load_n: 150.0,
              step_length_m: 0.1, gait_period_s: 3.2, intent_start_s: 9.0,
-             clock_topic: /master/clock, pace_clock_topic: /clock, max_lead_s: 0.02}
+             clock_topic: /master/clock}
     outputs: [/master/joint_states]
   - name: tablis_controller
     executable: tablis_teleop.nodes.tablis_controller

@@ -10,25 +10,17 @@
 #           feet from the master's odometry; COM target from the support feet).
 #   ./bringup_scripts/teleop run --graph bilateral_two_host --link nominal --duration 20 --record runs/bilateral
 #
-# Time. Each host runs its own lockstep sim, so each has its own clock topic
-# (hosts.*.clock_topic: every node of the host gets /clock:=<it>): the
-# slave's chain follows /slave/clock exactly as in the unilateral graph and
-# never waits for the master; tablis_sim paces itself on /slave/clock
-# (pace_clock_topic) and does not step beyond it + max_lead_s; it starts its
-# time line at the slave's time, so both stamp on one time base. The slave's
-# clock reaches the master over the link and /master/state (latest-value,
-# best effort) comes back over it: a wall-clock link delay d becomes a
-# sim-time delay of only about d x RTF of the slave each way (at RTF 0.1, a
-# 1 ms nominal link is 0.1 ms of sim time; a 120 ms interference spike 12 ms).
-# The master may lead the slave clock it heard by max_lead_s (20 ms), so
-# when it keeps up the tracker gets master samples up to ~20 ms *newer* than
-# its own time (measured: age median -17 ms); when it cannot keep up (a
-# loaded machine) it trails (one run: median +28 ms, max 0.29 s). The tracker
-# reports this sim-time age (/operator/status master_sample_age_s = slave sim
-# time - the used sample's master stamp), so analyses can state it. The
-# slave-side effect of the link is thus far smaller in sim time than the
-# same wall-clock delay on a real-time robot; the probers'
-# /delay/statistics measure the wall-clock delay itself.
+# Time. Each host runs its own lockstep sim with its own clock topic
+# (hosts.*.clock_topic: every node of the host gets /clock:=<it>). The link
+# profile is applied in sim time by the stages that receive its streams (the
+# slave's tracker: /master/state; the master's controller: /slave/limb_wrenches
+# and /slave/floor_heights; the probers), while the DDS traffic itself crosses
+# the emulated link between the namespaces (unimpaired): a 150 ms delay is
+# 150 ms of the robot's time at any real-time factor, and a run can be repeated
+# bit for bit (orchestrator/run.py, "Link time"). Per-host runs on two real
+# machines (--only-host) keep wall time: the network delays the traffic and
+# tablis_sim paces itself on the slave's clock heard over it
+# (pace_clock_topic, max_lead_s).
 name: bilateral_two_host
 description: TABLIS master (walking) on one host, humanoid slave on the other, lockstep each, link between.
 clock: lockstep

@@ -20,35 +20,33 @@ Modes (parameter ``mode``):
 
 * ``lockstep``: the sim owns time. It publishes /clock and the joint state
   of step k, and steps when the torque command stamped with step k's time
-  arrives — or, once commands have started flowing, after
-  ``step_timeout_s`` of wall time without one (counted). Until the first
-  command the sim waits at t = 0 (republishing its state) for up to
-  ``first_command_timeout_s``. Same result on a slow or a fast machine.
+  has arrived, together with the MasterState of the controller's cycle at or
+  before it (``master_state_period_s``: the controller's MasterState grid; 0
+  = the newest one, not waited for) — never without them: past
+  ``lockstep.deadlock_guard_s`` of wall time (after the first command) the
+  process stops with an error naming the topic and stamp
+  (:mod:`tablis_teleop.nodes.lockstep`). The streams are reliable and
+  transient-local, so a controller that starts late still sees step 0. Same
+  result on a slow or a fast machine. Bilateral graphs in sim-link mode need
+  nothing else: the controller waits for the slave's samples the link
+  delivers, which keeps the two sims within the link's delay of each other.
 
-  Pacing (``pace_clock_topic`` set, lockstep only; the bilateral graphs): a
-  step to t is taken only when t <= the newest time on that clock (the
-  slave sim's) + ``max_lead_s``; a step held back by pacing is not a
-  command timeout. The sim publishes nothing until that clock has been
-  heard, then starts its own time line at that clock's time (whole steps):
-  master stamps and slave stamps are then on one time base, so the slave
-  can measure the sim-time age of a master sample; the physics, the intent
-  and ``command_hold_s`` run on the time since that start. A pace clock
-  silent for ``pace_timeout_s`` of wall time (the slave stopped or its link
-  is cut) suspends pacing (counted, warned): the master runs on, so its
-  controller sees the slave's wrenches go stale and drops the feedback. When
-  the pace clock comes back behind the master (the slave restarted), pacing
-  resumes relative to it: master time <= pace time + offset + max_lead_s,
-  the offset being how far the master was ahead then (the two time lines
-  then differ by it; both sims keep going forward).
-  Two lockstep sims so advance together at the slower one's pace, and the
-  slave never waits for the master (its clock only flows master-wards).
-  The slave's clock arrives over the link, so the master trails the slave
-  by about the link's one-way delay times the slave's real-time factor (in
-  sim time), and a slave clock that goes back (restart) makes the master
-  wait until the slave is back at the master's time.
+  Pacing (``pace_clock_topic`` set, lockstep only; per-host runs on two real
+  machines, where the link is wall time): a step to t is taken only when
+  t <= the newest time on that clock (the slave sim's) + ``max_lead_s``. The
+  sim publishes nothing until that clock has been heard, then starts its own
+  time line at that clock's time (whole steps), so master and slave stamp on
+  one time base; the physics and the intent run on the time since that
+  start. A pace clock silent for ``pace_timeout_s`` of wall time (the slave
+  stopped or its link is cut) suspends pacing (counted, warned): the master
+  runs on, so its controller sees the slave's wrenches go stale and drops the
+  feedback. When the pace clock comes back behind the master (the slave
+  restarted), pacing resumes relative to it (master time <= pace time +
+  offset + max_lead_s, the offset being how far the master was ahead then).
 * ``realtime``: a steady wall-clock timer steps at ``rate_hz`` (catching up at
   most ``max_catchup_steps`` per tick; late steps counted as deadline misses)
-  with the newest command; stamps are ROS (wall) time.
+  with the newest command, which becomes zero torque once older than
+  ``command_hold_s`` (a motor-driver watchdog); stamps are ROS (wall) time.
 
 The operator: the built-in ``intent`` (stand, walk_in_place, walk_forward,
 shake_leg, reach, or ``scenario``: the operator scenario library's
@@ -59,16 +57,16 @@ raised by the master's floor height under that pedal, moving toward it at
 ``floor_follow_rate_mps`` (the floor jumps when the slave detects a step).
 
 Parameters: description, armature_rule, mode, clock_topic, pace_clock_topic,
-max_lead_s, pace_timeout_s, rate_hz, step_timeout_s,
-command_hold_s, first_command_timeout_s, max_catchup_steps, intent,
+max_lead_s, pace_timeout_s, rate_hz, master_state_period_s, command_hold_s,
+max_catchup_steps, lockstep.deadlock_guard_s, intent,
 intent_repeat, intent_start_s, scenario, walk_steps, step_length_m, gait_period_s, walk_lift_m,
 foot_load_n,
 shake_amplitude_m, floor_follow_rate_mps, operator_every, friction, armature.
 
 Bad input: a command with unknown or missing joints, or a non-finite
 torque, is rejected (counted, throttled warning) and the held command is
-used; a held command older than ``command_hold_s`` (sim time) becomes zero
-torque (a motor-driver watchdog). Torques are clipped to the peak limits.
+used (in lockstep for that step: the command of the step came, if unusable).
+Torques are clipped to the peak limits.
 A non-finite floor height in /master/state is ignored (that foot keeps its
 last height; counted, throttled warning).
 """
@@ -77,7 +75,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -96,7 +94,9 @@ from sim.tablis.world import TablisWorld, WorldConfig
 from tablis_teleop.conversions import header, ns_from_time, time_from_ns, to_msg
 from tablis_teleop.core.config import param
 from tablis_teleop.core.errors import InputRejected
-from tablis_teleop.nodes.base import RELIABLE_QOS, STREAM_QOS, RejectionCounter, run_node
+from tablis_teleop.core.lockstep import Cycle, Exact, Inbox, Latest
+from tablis_teleop.nodes.base import STREAM_QOS, RejectionCounter, run_node
+from tablis_teleop.nodes.lockstep import LOCKSTEP_QOS, LockstepConfig, LockstepPump, WaitGuard
 from tablis_teleop.nodes.params import declare_params
 
 CLOCK_TOPIC = "/clock"
@@ -133,15 +133,12 @@ class TablisSimConfig:
         hi=600.0,
     )
     rate_hz: float = param(1000.0, "physics and publish rate (Hz)", lo=100.0, hi=5000.0)
-    # As humanoid_sim's command_timeout_s: long enough for a loaded machine.
-    step_timeout_s: float = param(
-        0.5, "lockstep: step without a command after this (wall s)", lo=0.001, hi=10.0
-    )
+    master_state_period_s: float = param(
+        0.002, "lockstep: the controller's MasterState period (s; 0: newest, not waited for)",
+        lo=0.0, hi=1.0,
+    )  # fmt: skip
     command_hold_s: float = param(
-        0.05, "a command older than this (sim s) becomes zero torque", lo=0.0, hi=10.0
-    )
-    first_command_timeout_s: float = param(
-        10.0, "lockstep: wait this long (wall s) at t = 0", lo=0.0, hi=600.0
+        0.05, "realtime: a command older than this (sim s) becomes zero torque", lo=0.0, hi=10.0
     )
     max_catchup_steps: int = param(5, "realtime: most steps per timer tick", lo=1, hi=100)
     intent: str = param("stand", "operator intent", choices=INTENTS)
@@ -168,6 +165,7 @@ class TablisSimConfig:
     operator_every: int = param(10, "publish VirtualOperatorState every N steps", lo=1, hi=100000)
     friction: bool = param(True, "joint friction")
     armature: bool = param(True, "reflected rotor inertia")
+    lockstep: LockstepConfig = field(default_factory=LockstepConfig)
 
 
 CONFIG = TablisSimConfig
@@ -188,37 +186,49 @@ class TablisSimNode(Node):
         self.joint_names = self.tablis.joint_names
         self.rejections = RejectionCounter(self, "torque commands")
         self.floor_rejections = RejectionCounter(self, "floor heights")
-        self._floor_m = np.zeros(2)  # newest (left, right) master floor heights (m)
+        self._floor_m = np.zeros(2)  # (left, right) master floor heights in use (m)
         self._held = np.zeros(len(self.joint_names))
         self._held_t_s = -math.inf
         self._commands_seen = 0
-        self.step_timeouts = 0
         self.deadline_misses = 0
         self._intent_t0_s = c.intent_start_s
         self._t0_ns = 0  # start of this sim's time line on the stamps (pacing: the pace clock's)
+        self.dt_ns = round(1e9 / c.rate_hz)
+        self.lockstep = c.mode == "lockstep"
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self._clock_pub = self.create_publisher(ClockMsg, c.clock_topic, RELIABLE_QOS)
+        qos = LOCKSTEP_QOS if self.lockstep else STREAM_QOS
+        self._clock_pub = self.create_publisher(ClockMsg, c.clock_topic, qos)
         self._pace_s: float | None = None  # newest pace clock time (s)
         self._pace_offset_s = 0.0  # added to the pace time (a restarted pace clock)
         self._pace_wall_s = 0.0  # monotonic time of the newest pace message
         self.pace_timeouts = 0  # times the pace clock went silent
         self._pace_suspended = False
         self._started = not self._pacing  # pacing: once the pace clock has been heard
-        self._paced_pending = False  # the command of the step came, pacing holds it
+        self._paced_pending: Cycle | None = None  # a complete step pacing holds back
         self.pace_waits = 0  # steps that had to wait for the pace clock
-        if c.pace_clock_topic and c.mode == "lockstep":
+        if self._pacing:
             self.create_subscription(ClockMsg, c.pace_clock_topic, self._on_pace, PACE_QOS)
-        self._state_pub = self.create_publisher(JointState, JOINT_STATE_TOPIC, STREAM_QOS)
+        self._state_pub = self.create_publisher(JointState, JOINT_STATE_TOPIC, qos)
         self._operator_pub = self.create_publisher(
             VirtualOperatorStateMsg, OPERATOR_TOPIC, STREAM_QOS
         )
-        self.create_subscription(JointState, COMMAND_TOPIC, self._on_command, STREAM_QOS)
-        self.create_subscription(MasterState, MASTER_STATE_TOPIC, self._on_master, STREAM_QOS)
+        state_period_ns = round(c.master_state_period_s * 1e9)
+        wait_state = self.lockstep and state_period_ns > 0
+        rules = {
+            "command": Exact(self.dt_ns) if self.lockstep else Latest(),
+            "master_state": Exact(state_period_ns) if wait_state else Latest(),
+        }
+        self.pump = LockstepPump(
+            self, Inbox("command", rules), self._run,
+            c.lockstep.deadlock_guard_s if self.lockstep else None,
+            {"command": COMMAND_TOPIC, "master_state": MASTER_STATE_TOPIC},
+        )  # fmt: skip
+        self.guard = WaitGuard(self, COMMAND_TOPIC, c.lockstep.deadlock_guard_s)
+        self.create_subscription(JointState, COMMAND_TOPIC, self._on_command, qos)
+        self.create_subscription(MasterState, MASTER_STATE_TOPIC, self._on_master, qos)
         self._started_wall = time.monotonic()
-        self._waiting_since = time.monotonic()
-        if c.mode == "lockstep":
-            tick = min(c.step_timeout_s / 4.0, 0.05)
-            self.create_timer(tick, self._on_watchdog, clock=self._steady)
+        if self.lockstep:
+            self.create_timer(0.05, self._on_pace_check, clock=self._steady)
         else:
             self._steps_due_from = time.monotonic()
             self.create_timer(self.dt_s, self._on_realtime_tick, clock=self._steady)
@@ -256,13 +266,13 @@ class TablisSimNode(Node):
 
     # --- time and publishing ----------------------------------------------------------
     def _stamp_ns(self) -> int:
-        if self.config.mode == "lockstep":
-            return self._t0_ns + round(self.world.t_s * 1e9)
+        if self.lockstep:
+            return self._t0_ns + self.world.steps * self.dt_ns
         return self.get_clock().now().nanoseconds
 
     def _publish_state(self) -> None:
         stamp_ns = self._stamp_ns()
-        if self.config.mode == "lockstep":
+        if self.lockstep:
             self._clock_pub.publish(ClockMsg(clock=time_from_ns(stamp_ns)))
         msg = JointState(header=header(stamp_ns, "tablis_base"), name=list(self.joint_names))
         msg.position = self.world.q_rad.tolist()
@@ -270,13 +280,15 @@ class TablisSimNode(Node):
         msg.effort = self.world.applied_tau_nm.tolist()
         self._state_pub.publish(msg)
         self._current_stamp_ns = stamp_ns
+        if self.lockstep:
+            self.guard.wait_for(stamp_ns)
 
     def _publish_operator(self, stamp_ns: int, ee) -> None:
         state = self.operator.state(stamp_ns, ee)
         if state is not None:
             self._operator_pub.publish(to_msg(state))
 
-    # --- pacing ------------------------------------------------------------------------
+    # --- pacing (per-host runs: the slave's clock over a wall-time link) ---------------
     @property
     def _pacing(self) -> bool:
         return bool(self.config.pace_clock_topic) and self.config.mode == "lockstep"
@@ -302,7 +314,7 @@ class TablisSimNode(Node):
 
     def _now_s(self) -> float:
         """The sim time on the published stamps (s)."""
-        return self._t0_ns * 1e-9 + self.world.t_s
+        return self._stamp_ns() * 1e-9
 
     def _on_pace(self, msg: ClockMsg) -> None:
         pace_ns = ns_from_time(msg.clock)
@@ -320,27 +332,21 @@ class TablisSimNode(Node):
                 )
             self._pace_suspended = False
         if not self._started:
-            step_ns = round(self.dt_s * 1e9)
-            self._t0_ns = (pace_ns // step_ns) * step_ns
+            self._t0_ns = (pace_ns // self.dt_ns) * self.dt_ns
             self._started = True
             self.get_logger().info(f"pace clock heard: starting at t = {self._t0_ns * 1e-9:.3f} s")
             self._publish_state()
             return
-        if self._paced_pending and self._pace_allows_step():
-            self._paced_pending = False
-            self._advance(self._command_now())
+        self._on_pace_check()
 
-    def _step_when_paced(self) -> None:
-        """Step now, or once the pace clock allows it."""
-        if self._pace_allows_step():
-            self._advance(self._command_now())
-        elif not self._paced_pending:
-            self._paced_pending = True
-            self.pace_waits += 1
+    def _on_pace_check(self) -> None:
+        if self._paced_pending is not None and self._pace_allows_step():
+            cycle, self._paced_pending = self._paced_pending, None
+            self._step(cycle)
 
     # --- stepping ----------------------------------------------------------------------
     def _command_now(self) -> np.ndarray:
-        """The held command, or zero torque once it is older than command_hold_s."""
+        """Realtime: the held command, or zero torque once older than command_hold_s."""
         if self.world.t_s - self._held_t_s > self.config.command_hold_s:
             return np.zeros_like(self._held)
         return self._held
@@ -354,6 +360,11 @@ class TablisSimNode(Node):
 
     def _on_master(self, msg: MasterState) -> None:
         heights = np.array([msg.left_floor_height_m, msg.right_floor_height_m])
+        self.pump.put("master_state", ns_from_time(msg.header.stamp), heights)
+
+    def _use_floor(self, heights: np.ndarray | None) -> None:
+        if heights is None:
+            return
         finite = np.isfinite(heights)
         if not finite.all():
             self.floor_rejections.reject(
@@ -370,7 +381,6 @@ class TablisSimNode(Node):
             self._publish_operator(self._stamp_ns(), ee)
         self.world.step(tau_nm, wrenches)
         self._publish_state()
-        self._waiting_since = time.monotonic()
 
     def _on_command(self, msg: JointState) -> None:
         stamp_ns = ns_from_time(msg.header.stamp)
@@ -379,14 +389,33 @@ class TablisSimNode(Node):
         except InputRejected as exc:
             self.rejections.reject(exc)
             tau = None
-        lockstep = self.config.mode == "lockstep"
-        command_t_s = (stamp_ns - self._t0_ns) * 1e-9 if lockstep else self.world.t_s
-        if tau is not None and command_t_s >= self._held_t_s:
+        if not self.lockstep:
+            if tau is not None:
+                self._commands_seen += 1
+                self._held, self._held_t_s = tau, self.world.t_s
+            return
+        if not self._started or stamp_ns != self._current_stamp_ns:
+            return  # not the command of the current step (an earlier one again)
+        self.pump.put("command", stamp_ns, tau)
+
+    def _run(self, cycle: Cycle) -> None:
+        if cycle.repeat:
+            return
+        self.guard.armed = True
+        self.guard.wait_for(None)  # the command came; the pump guards the rest
+        if self._pace_allows_step():
+            self._step(cycle)
+        else:
+            self._paced_pending = cycle
+            self.pace_waits += 1
+
+    def _step(self, cycle: Cycle) -> None:
+        tau = cycle.inputs["command"]
+        if tau is not None:
             self._commands_seen += 1
             self._held = tau
-            self._held_t_s = command_t_s
-        if lockstep and self._started and stamp_ns == self._current_stamp_ns:
-            self._step_when_paced()
+        self._use_floor(cycle.inputs["master_state"])
+        self._advance(self._held)
 
     def _parse(self, msg: JointState) -> np.ndarray:
         names = list(msg.name)
@@ -401,39 +430,8 @@ class TablisSimNode(Node):
             raise InputRejected("effort", tau.tolist(), "non-finite torque")
         return tau
 
-    def _on_watchdog(self) -> None:
-        if not self._started:
-            self._started_wall = self._waiting_since = time.monotonic()
-            return
-        if self._paced_pending and self._pace_allows_step():
-            # The pace clock went silent (pacing suspended): take the held-back step.
-            self._paced_pending = False
-            self._advance(self._command_now())
-            return
-        if self._paced_pending or (self._pacing and not self._pace_allows_step()):
-            # Held back by the pace clock, not by a missing command.
-            self._waiting_since = time.monotonic()
-            if self._commands_seen == 0:
-                self._publish_state()  # a late controller still sees step 0
-            return
-        waited = time.monotonic() - self._waiting_since
-        if self._commands_seen == 0:
-            started = time.monotonic() - self._started_wall
-            if started < self.config.first_command_timeout_s:
-                if waited > 0.1:
-                    self._publish_state()  # a late controller still sees step 0
-                    self._waiting_since = time.monotonic()
-                return
-        if waited > self.config.step_timeout_s:
-            self.step_timeouts += 1
-            self.get_logger().warning(
-                f"no torque command for {waited * 1e3:.0f} ms; stepping with the held one "
-                f"({self.step_timeouts} timeouts)",
-                throttle_duration_sec=2.0,
-            )
-            self._advance(self._command_now())
-
     def _on_realtime_tick(self) -> None:
+        self._use_floor(self.pump.inbox.latest("master_state"))
         due = int((time.monotonic() - self._steps_due_from) / self.dt_s) - self.world.steps
         if due <= 0:
             return

@@ -19,12 +19,22 @@ Topics:
     also /delay/probe/master/{out,back} echoed by the embedded ProbeReflector (thesis Fig 5.3)
 
 Rate: one cycle per joint state (tablis_sim's 1 kHz, sim time in lockstep,
-wall time in realtime runs); ``dt`` is the stamp difference clamped to
-[0.5, max_dt_periods] x 1/rate_hz. A repeated stamp (the sim waiting for
-this node at start-up) is answered with the same command again.
+wall time in realtime runs), the cycle of
+:class:`~tablis_teleop.core.stages.haptics.HapticStage`; ``dt`` is the stamp
+difference clamped to [0.5, max_dt_periods] x 1/rate_hz. MasterState,
+HapticState and MotorThermalState are published on the cycles whose stamps
+are whole multiples of ``state_every`` / ``haptic_every`` / ``thermal_every``
+periods (a grid of sim time the consumers can rely on: tablis_sim and the
+operator tracker wait for the MasterState of their cycle). The slave's limb
+wrenches and floor heights of a cycle are, with the emulated link in sim
+time (``lockstep.link_mode`` sim), the newest ones it delivered by t — the
+cycle waits until no later one can still be due (the slave publishes them
+every ``slave_period_s``); otherwise the newest received. A repeated stamp
+is answered with the same command again.
 
 Parameters: description (TABLIS YAML), rate_hz, max_dt_periods,
-haptic_every, state_every, thermal_every, and ``controller.*``
+haptic_every, state_every, thermal_every, slave_period_s, lockstep.* and
+``controller.*``
 (:class:`~tablis_teleop.core.haptics.controller.HapticControllerConfig`: every
 term's gains, limits and enable flag, the feedback shaping and timeout, the
 virtual floor, thermal derating); live updates are validated and applied
@@ -32,11 +42,12 @@ without losing the odometry.
 
 Bad input: a joint state with unknown, missing or non-finite joints, or
 with a stamp older than the last, is rejected (counted, throttled warning)
-and answered with the safe fallback (the last gravity compensation only),
-so lockstep never waits; slave wrenches with NaN, absurd magnitudes or old
-stamps are rejected and the last good ones age out (f_slave fades to zero
-after controller.slave.timeout_s, never frozen); bad floor heights are
-rejected and the last ones kept. The command never exceeds the joint torque
+and answered with the safe fallback (the last gravity compensation only;
+the last MasterState is repeated with the new stamp on its grid), so
+lockstep never waits; slave wrenches with NaN, absurd magnitudes or old
+stamps are rejected, and without new ones f_slave fades to zero after
+controller.slave.timeout_s (never frozen); bad floor heights are rejected
+and the last ones kept. The command never exceeds the joint torque
 limit. A description that does not load ends the process with a
 configuration error (exit 2) naming the file and key.
 """
@@ -58,7 +69,19 @@ from tablis_teleop.conversions import append_stage, from_msg, header, ns_from_ti
 from tablis_teleop.core.config import param
 from tablis_teleop.core.errors import InputRejected
 from tablis_teleop.core.haptics.controller import HapticController, HapticControllerConfig
+from tablis_teleop.core.lockstep import Cycle, Exact, Inbox, Latest
+from tablis_teleop.core.network.profiles import Direction
+from tablis_teleop.core.stages.haptics import HapticStage
 from tablis_teleop.nodes.base import STREAM_QOS, RejectionCounter, run_node, wall_ns
+from tablis_teleop.nodes.lockstep import (
+    LockstepConfig,
+    LockstepPump,
+    is_lockstep,
+    link_input_qos,
+    link_output_qos,
+    remote_rule,
+    stream_qos,
+)
 from tablis_teleop.nodes.params import declare_params
 from tablis_teleop.nodes.probe_reflector import ProbeReflector
 from tablis_teleop.nodes.teleop_mode import MODE_QOS, MODE_TOPIC
@@ -82,7 +105,11 @@ class TablisControllerNodeConfig:
     haptic_every: int = param(10, "publish HapticState every N cycles", lo=1, hi=10000)
     state_every: int = param(2, "publish MasterState every N cycles", lo=1, hi=10000)
     thermal_every: int = param(100, "publish MotorThermalState every N cycles", lo=1, hi=100000)
+    slave_period_s: float = param(
+        0.002, "period of the slave's limb wrenches and floor heights (s)", lo=0.0005, hi=1.0
+    )
     controller: HapticControllerConfig = field(default_factory=HapticControllerConfig)
+    lockstep: LockstepConfig = field(default_factory=LockstepConfig)
 
 
 CONFIG = TablisControllerNodeConfig
@@ -100,21 +127,37 @@ class TablisControllerNode(Node):
             self.tablis.master, c.controller, joint_thermal(self.tablis)
         )
         self.params.on_change(lambda new: self.controller.reconfigure(new.controller))
+        self.period_ns = round(1e9 / c.rate_hz)
+        self.stage = HapticStage(self.controller, self.period_ns, c.max_dt_periods)
         self.joint_names = self.tablis.master.joint_names
         self._index_cache: tuple[tuple[str, ...], np.ndarray] | None = None
         self.state_rejections = RejectionCounter(self, "joint states")
         self.feedback_rejections = RejectionCounter(self, "slave wrenches")
         self.floor_rejections = RejectionCounter(self, "floor heights")
-        self._last_stamp_ns: int | None = None
         self._last_command: np.ndarray | None = None
+        self._last_master: MasterState | None = None
+        self._dual_arm = False
+        self._received_ns = 0
         self.cycles = 0
-        self._cmd_pub = self.create_publisher(JointState, COMMAND_TOPIC, STREAM_QOS)
+        self.lockstep = is_lockstep(self)
+        slave_ns = round(c.slave_period_s * 1e9)
+        rules = {
+            "joint_state": Exact(self.period_ns) if self.lockstep else Latest(),
+            "wrenches": remote_rule(self, c.lockstep, WRENCHES_TOPIC, Direction.REVERSE, slave_ns),
+            "floors": remote_rule(self, c.lockstep, FLOOR_TOPIC, Direction.REVERSE, slave_ns),
+        }
+        topics = {"joint_state": JOINT_STATE_TOPIC, "wrenches": WRENCHES_TOPIC,
+                  "floors": FLOOR_TOPIC}  # fmt: skip
+        guard_s = c.lockstep.deadlock_guard_s if self.lockstep else None
+        self.pump = LockstepPump(self, Inbox("joint_state", rules), self._run, guard_s, topics)
+        qos, remote = stream_qos(self), link_input_qos(self)
+        self._cmd_pub = self.create_publisher(JointState, COMMAND_TOPIC, qos)
         self._haptic_pub = self.create_publisher(HapticState, HAPTIC_TOPIC, STREAM_QOS)
-        self._state_pub = self.create_publisher(MasterState, STATE_TOPIC, STREAM_QOS)
+        self._state_pub = self.create_publisher(MasterState, STATE_TOPIC, link_output_qos(self))
         self._thermal_pub = self.create_publisher(MotorThermalStateMsg, THERMAL_TOPIC, STREAM_QOS)
-        self.create_subscription(JointState, JOINT_STATE_TOPIC, self._on_joint_state, STREAM_QOS)
-        self.create_subscription(LimbWrenches, WRENCHES_TOPIC, self._on_wrenches, STREAM_QOS)
-        self.create_subscription(FloorHeights, FLOOR_TOPIC, self._on_floor, STREAM_QOS)
+        self.create_subscription(JointState, JOINT_STATE_TOPIC, self._on_joint_state, qos)
+        self.create_subscription(LimbWrenches, WRENCHES_TOPIC, self._on_wrenches, remote)
+        self.create_subscription(FloorHeights, FLOOR_TOPIC, self._on_floor, remote)
         self.create_subscription(TeleopMode, MODE_TOPIC, self._on_mode, MODE_QOS)
         self.reflector = ProbeReflector(self, "master")
         self.get_logger().info(
@@ -122,21 +165,27 @@ class TablisControllerNode(Node):
             f"URDF {self.tablis.urdf_path.name}"
         )
 
-    # --- slave inputs --------------------------------------------------------------
+    # --- inputs ----------------------------------------------------------------------
     def _on_wrenches(self, msg: LimbWrenches) -> None:
-        try:
-            self.controller.set_slave_wrenches(from_msg(msg))
-        except InputRejected as exc:
-            self.feedback_rejections.reject(exc)
-
-    def _on_mode(self, msg: TeleopMode) -> None:
-        self.controller.set_dual_arm(bool(msg.dual_arm))
+        sample = from_msg(msg)
+        self.pump.put("wrenches", sample.stamp_ns, sample)
 
     def _on_floor(self, msg: FloorHeights) -> None:
-        try:
-            self.controller.set_floor_heights(from_msg(msg))
-        except InputRejected as exc:
-            self.floor_rejections.reject(exc)
+        sample = from_msg(msg)
+        self.pump.put("floors", sample.stamp_ns, sample)
+
+    def _on_mode(self, msg: TeleopMode) -> None:
+        self._dual_arm = bool(msg.dual_arm)
+
+    def _on_joint_state(self, msg: JointState) -> None:
+        self._received_ns = wall_ns()
+        stamp_ns = ns_from_time(msg.header.stamp)
+        last = self.pump.inbox.last_ns
+        if last is not None and stamp_ns < last:
+            reason = "older than the last joint state"
+            self.state_rejections.reject(InputRejected("header.stamp", stamp_ns, reason))
+            return
+        self.pump.put("joint_state", stamp_ns, msg)
 
     # --- the cycle ----------------------------------------------------------------
     def _order(self, names: tuple[str, ...]) -> np.ndarray:
@@ -160,41 +209,48 @@ class TablisControllerNode(Node):
         order = self._order(names)
         return np.asarray(msg.position)[order], np.asarray(msg.velocity)[order]
 
-    def _dt_s(self, stamp_ns: int) -> float:
-        period_s = 1.0 / self.params.config.rate_hz
-        if self._last_stamp_ns is None:
-            return period_s
-        dt_s = (stamp_ns - self._last_stamp_ns) * 1e-9
-        return min(max(dt_s, 0.5 * period_s), self.params.config.max_dt_periods * period_s)
-
-    def _on_joint_state(self, msg: JointState) -> None:
-        received_ns = wall_ns()
-        stamp_ns = ns_from_time(msg.header.stamp)
-        if stamp_ns == self._last_stamp_ns and self._last_command is not None:
-            self._publish_command(stamp_ns, self._last_command)  # the sim is waiting for us
+    def _run(self, cycle: Cycle) -> None:
+        stamp_ns = cycle.t_ns
+        if cycle.repeat:
+            if self._last_command is not None:
+                self._publish_command(stamp_ns, self._last_command)  # the sim is waiting for us
             return
+        q = v = rejection = None
         try:
-            if self._last_stamp_ns is not None and stamp_ns < self._last_stamp_ns:
-                raise InputRejected("header.stamp", stamp_ns, "older than the last joint state")
-            q, v = self._joint_state(msg)
-            out = self.controller.step(stamp_ns * 1e-9, self._dt_s(stamp_ns), q, v)
+            q, v = self._joint_state(cycle.inputs["joint_state"])
         except InputRejected as exc:
-            self.state_rejections.reject(exc)
-            self._publish_command(stamp_ns, self.controller.fallback_torque())
-            return
-        self._last_stamp_ns = stamp_ns
-        self._last_command = out.tau_total_nm
-        self._publish_command(stamp_ns, out.tau_total_nm)
-        self.cycles += 1
+            rejection = exc
+        out = self.stage.cycle(stamp_ns, q, v, cycle.inputs["wrenches"], cycle.inputs["floors"],
+                               self._dual_arm, rejection)  # fmt: skip
+        for counter, exc in ((self.state_rejections, out.state_rejection),
+                             (self.feedback_rejections, out.feedback_rejection),
+                             (self.floor_rejections, out.floor_rejection)):  # fmt: skip
+            if exc is not None:
+                counter.reject(exc)
+        self._publish_command(stamp_ns, out.tau_nm)
         c = self.params.config
-        if self.cycles % c.state_every == 0:
-            trace = append_stage((), self.get_name(), received_ns, wall_ns(), stamp_ns)
-            self._state_pub.publish(to_msg(_with_trace(out.master, trace)))
-        if self.cycles % c.haptic_every == 0:
-            trace = append_stage((), self.get_name(), received_ns, wall_ns(), stamp_ns)
-            self._haptic_pub.publish(to_msg(_with_trace(out.haptic, trace)))
-        if out.thermal is not None and self.cycles % c.thermal_every == 0:
-            self._thermal_pub.publish(to_msg(out.thermal))
+        period = self.period_ns
+        if out.out is None:
+            self._publish_held_master(stamp_ns)
+            return
+        self._last_command = out.tau_nm
+        self.cycles += 1
+        trace = append_stage((), self.get_name(), self._received_ns, wall_ns(), stamp_ns)
+        if stamp_ns % (c.state_every * period) == 0:
+            self._last_master = to_msg(_with_trace(out.out.master, trace))
+            self._state_pub.publish(self._last_master)
+        if stamp_ns % (c.haptic_every * period) == 0:
+            self._haptic_pub.publish(to_msg(_with_trace(out.out.haptic, trace)))
+        if out.out.thermal is not None and stamp_ns % (c.thermal_every * period) == 0:
+            self._thermal_pub.publish(to_msg(out.out.thermal))
+
+    def _publish_held_master(self, stamp_ns: int) -> None:
+        """On a fallback cycle the MasterState grid still gets its sample."""
+        c = self.params.config
+        if self._last_master is None or stamp_ns % (c.state_every * self.period_ns):
+            return
+        self._last_master.header.stamp = header(stamp_ns).stamp
+        self._state_pub.publish(self._last_master)
 
     def _publish_command(self, stamp_ns: int, tau_nm: np.ndarray) -> None:
         msg = JointState(header=header(stamp_ns, "tablis_base"), name=list(self.joint_names))

@@ -10,7 +10,8 @@ A graph YAML (``config/graphs/<name>.yaml``)::
     hosts:                     # optional; without it everything runs on loopback
       master: {address: 10.231.0.1/24, clock_topic: /master/clock}
       slave:  {address: 10.231.0.2/24}
-    link: {profile: nominal}   # config/netem/<profile>.yaml between the two hosts
+    link: {profile: nominal}   # config/netem/<profile>.yaml between the two hosts (or,
+                               # in a one-host lockstep graph, between its two sides)
     nodes:
       - name: boundary_prober                      # ROS node name, unique
         executable: tablis_teleop.nodes.delay_prober  # Python module with main()
@@ -333,8 +334,13 @@ def load_graph(name_or_path: str) -> Graph:
     link = r.sub("link", r.get("link", dict, {}))
     link.check_keys({"profile"})
     profile = link.get("profile", str, None)
-    if profile is not None and not hosts:
-        raise link.fail("profile", profile, "a link profile needs two hosts")
+    if profile is not None and not hosts and clock != "lockstep":
+        raise link.fail(
+            "profile",
+            profile,
+            "a link profile needs two hosts, or a lockstep "
+            "graph (the link between its master and slave sides in sim time)",
+        )
     raw_nodes = r.get("nodes", list)
     if not raw_nodes:
         raise r.fail("nodes", raw_nodes, "a graph needs at least one node")

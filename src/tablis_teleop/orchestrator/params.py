@@ -7,7 +7,9 @@ Layers, lowest first (a later layer overrides an earlier one key by key):
 3. the graph node's inline ``params``;
 4. the robot: ``config/params/robots/<robot>.yaml``;
 5. the scenario: ``config/scenarios/<scenario>.yaml``, its ``params`` section;
-6. the command line: ``--set node.key=value``.
+6. the run: what the orchestrator derives from the run's options (the link's
+   time mode, profile and seed: :func:`tablis_teleop.orchestrator.run.link_values`);
+7. the command line: ``--set node.key=value``.
 
 Layers 2, 4 and 5 use the ROS form ``{<key>: {ros__parameters: {...}}}`` where
 ``<key>`` is ``/**`` (every node), the node's module name (every node of that
@@ -136,6 +138,7 @@ def resolve_layers(
     robot: str | None = None,
     scenario: str | None = None,
     sets: tuple[str, ...] = (),
+    run_values: Mapping[str, Any] | None = None,
 ) -> list[Layer]:
     """All parameter layers of ``node`` (see module docstring), lowest first."""
     layers = [Layer(str(p), ros_params_section(p, load_yaml(p), node)) for p in node.params_files]
@@ -152,6 +155,8 @@ def resolve_layers(
         layers.append(
             Layer(str(path), ros_params_section(path, data.get("params"), node, "params."))
         )
+    if run_values:
+        layers.append(Layer("run options (link)", dict(run_values)))
     cli = {}
     for arg in sets:
         target, key, value = parse_set(arg)
@@ -167,9 +172,10 @@ def resolve_params(
     robot: str | None = None,
     scenario: str | None = None,
     sets: tuple[str, ...] = (),
+    run_values: Mapping[str, Any] | None = None,
 ) -> dict[str, Any]:
     """Merged, validated flat parameters of ``node``; raises ConfigError naming the source."""
-    layers = resolve_layers(graph, node, robot, scenario, sets)
+    layers = resolve_layers(graph, node, robot, scenario, sets, run_values)
     cls = config_class(node)
     merged: dict[str, Any] = {}
     for layer in layers:

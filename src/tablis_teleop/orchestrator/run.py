@@ -2,7 +2,22 @@
 
 ``make_plan`` loads and validates everything (graph, parameters of every
 node, link profile) and changes nothing on the machine; ``--dry-run`` prints
-it. ``execute`` then creates the emulated hosts (two-host graphs), starts one
+it.
+
+Link time. In a lockstep graph with a link (two emulated hosts, or one host
+whose graph declares ``link``) the profile is applied in *sim* time by the
+receiving stages (``lockstep.link_mode`` sim: every delay, stall, load period
+and outage is what the robot's control loops experience, whatever the
+machine's real-time factor, and two runs with one seed are bit-identical);
+the emulated link between the namespaces then forwards the real DDS traffic
+unimpaired (profile ``ideal``). A per-host run (``--only-host``, two real
+machines) keeps wall time: the real network (or ``tc netem``) delays the
+traffic, stages take the newest sample (``link_mode`` wall) and tablis_sim
+paces itself on the slave's clock. A realtime graph with two hosts has the
+emulator apply the profile in wall time. ``Plan.link_time`` says which, and
+the run's ``run.yaml`` records it.
+
+``execute`` then creates the emulated hosts (two-host graphs), starts one
 ``graph_monitor`` per host, starts the nodes in file order (each waits until
 the previous one is discoverable), waits until every declared output has
 published, runs for the duration (or until Ctrl-C / a node fails), and stops
@@ -15,6 +30,7 @@ never became ready), 2 for a configuration error found before starting.
 
 from __future__ import annotations
 
+import dataclasses
 import ipaddress
 import json
 import os
@@ -30,7 +46,7 @@ from typing import Any
 import yaml
 
 from tablis_teleop.core.errors import ConfigError, TeleopError
-from tablis_teleop.core.network.profiles import LinkProfile, load_profile
+from tablis_teleop.core.network.profiles import LinkProfile, ideal_profile, load_profile
 from tablis_teleop.orchestrator.graph import (
     CLOCK_TOPIC,
     CONFIG_DIR,
@@ -42,6 +58,7 @@ from tablis_teleop.orchestrator.graph import (
 )
 from tablis_teleop.orchestrator.params import (
     check_sets_target_nodes,
+    config_class,
     nest_for_yaml,
     resolve_params,
     write_params_file,
@@ -102,6 +119,7 @@ class Plan:
     profile: LinkProfile | None
     profile_path: Path | None
     host_addresses: dict[str, str] = field(default_factory=dict)
+    link_time: str = "none"  # sim | wall | none (module doc)
     monitors: list[ProcessPlan] = field(default_factory=list)
     nodes: list[ProcessPlan] = field(default_factory=list)
 
@@ -124,6 +142,8 @@ class Plan:
         link = None
         if self.profile is not None:
             link = {"profile": self.profile.name, "file": str(self.profile_path),
+                    "time": self.link_time, "applied_by": LINK_APPLIED_BY[self.link_time],
+                    "seed": self.options.seed,
                     "parameters": yaml.safe_load(self.profile_path.read_text())}  # fmt: skip
         return {
             "graph": self.graph.name, "graph_file": str(self.graph.path),
@@ -141,6 +161,29 @@ class Plan:
                 for p in [*self.monitors, *self.nodes]
             ],
         }  # fmt: skip
+
+
+LINK_APPLIED_BY = {
+    "sim": "the receiving stages, in sim time (the emulated link forwards unimpaired)",
+    "wall": "the network between the hosts, in wall time (tc netem / real Wi-Fi)",
+    "emulator": "the user-space link emulator, in wall time",
+    "none": "nothing",
+}
+
+
+def link_values(cls: type | None, link_time: str, profile_path: Path | None,
+                seed: int) -> dict[str, Any]:  # fmt: skip
+    """The run layer of a node's parameters: how its cross-link streams arrive."""
+    names = {f.name for f in dataclasses.fields(cls)} if cls is not None else set()
+    out: dict[str, Any] = {}
+    if link_time in ("sim", "wall") and "lockstep" in names:
+        out["lockstep.link_mode"] = link_time
+        if link_time == "sim":
+            out["lockstep.link_profile"] = str(profile_path)
+            out["lockstep.link_seed"] = seed
+    if link_time == "sim" and "pace_clock_topic" in names:
+        out["pace_clock_topic"] = ""  # the link's lookahead paces the two sims
+    return out
 
 
 def _plan_env_keys(p: ProcessPlan) -> set[str]:
@@ -207,16 +250,18 @@ def make_plan(options: RunOptions) -> Plan:
     """Load and validate everything; raises ConfigError naming file, key and value."""
     graph = load_graph(options.graph)
     check_sets_target_nodes(graph, options.sets)
-    if options.link is not None and not graph.multi_host:
-        raise ConfigError("command line", "--link", options.link,
-                          f"graph {graph.name!r} runs on one host; a link needs two")  # fmt: skip
+    if options.link is not None and not graph.multi_host and graph.link_profile is None:
+        reason = f"graph {graph.name!r} has no link (no hosts, no 'link' section)"
+        raise ConfigError("command line", "--link", options.link, reason)
     if options.duration_s is not None and options.duration_s < 0:
         raise ConfigError("command line", "--duration", options.duration_s, "must be >= 0")
     profile_name = options.link or graph.link_profile
     profile, profile_path = None, None
-    if graph.multi_host:
+    if graph.multi_host or graph.link_profile is not None:
         profile_path = _profile_path(profile_name or "ideal")
         profile = load_profile(profile_path)
+    if options.seed < 0:
+        raise ConfigError("command line", "--seed", options.seed, "must be >= 0")
     if options.only_host is not None:
         if not graph.multi_host:
             raise ConfigError("command line", "--only-host", options.only_host,
@@ -228,7 +273,6 @@ def make_plan(options: RunOptions) -> Plan:
             raise ConfigError("command line", "--link", options.link,
                               "a per-host run uses the real network; apply a profile with "
                               "tc netem on the machine (docker/README.md)")  # fmt: skip
-        profile, profile_path = None, None
     elif options.addresses:
         raise ConfigError(
             "command line", "--address", options.addresses[0], "only with --only-host"
@@ -245,13 +289,22 @@ def make_plan(options: RunOptions) -> Plan:
         peer = next(h for h in graph.host_names() if h != options.only_host)
         base_env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
         base_env["ROS_STATIC_PEERS"] = addresses[peer].split("/")[0]
-    plan = Plan(graph, options, run_dir, domain_id, profile, profile_path, addresses)
+    if profile is None:
+        link_time = "none"
+    elif graph.clock != "lockstep":
+        link_time = "emulator"
+    else:
+        link_time = "wall" if options.only_host is not None else "sim"
+    if options.only_host is not None:
+        profile, profile_path = None, None
+    plan = Plan(graph, options, run_dir, domain_id, profile, profile_path, addresses, link_time)
     hosts_here = [options.only_host] if options.only_host else list(graph.host_names())
     for node in graph.nodes:
         if node.host not in hosts_here:
             continue
         robot = options.robot or graph.robot
-        params = resolve_params(graph, node, robot, options.scenario, options.sets)
+        run_values = link_values(config_class(node), link_time, profile_path, options.seed)
+        params = resolve_params(graph, node, robot, options.scenario, options.sets, run_values)
         env = dict(base_env) | dict(node.env)
         env["_GRAPH_ENV_KEYS"] = ",".join(node.env)
         plan.nodes.append(ProcessPlan(
@@ -354,12 +407,15 @@ def execute(plan: Plan, stream: Any = None) -> int:
                 sink.info(f"removed namespace {name} left by a run that died")
             hosts = {h.name: h.address for h in plan.graph.hosts}
             run_id = f"{os.getpid() % 100000}"
-            with EmulatedHosts(run_id, hosts, plan.profile, plan.options.seed) as net:
+            # Sim-time link: the stages apply the profile; the emulator only carries frames.
+            emulated = ideal_profile() if plan.link_time == "sim" else plan.profile
+            with EmulatedHosts(run_id, hosts, emulated, plan.options.seed) as net:
                 sink.info("hosts up: " + ", ".join(
                     f"{h} ({net.netns_name(h)}, {net.address(h)})" for h in hosts)
-                    + f"; link profile {plan.profile.name!r}")  # fmt: skip
+                    + f"; link profile {plan.profile.name!r} applied by "
+                    + LINK_APPLIED_BY[plan.link_time])  # fmt: skip
                 on_ready = None
-                if plan.profile.outages:
+                if emulated.outages:
                     # Outages count from readiness, not from the emulator's start (nodes up).
                     def on_ready(net=net) -> None:
                         armed = net.arm_link_schedule()
@@ -373,6 +429,9 @@ def execute(plan: Plan, stream: Any = None) -> int:
                 if plan.options.record is not None:
                     shutil.copy(plan.run_dir / "link_stats.json", plan.options.record)
             return code
+        if plan.profile is not None:
+            sink.info(f"link profile {plan.profile.name!r} applied by "
+                      + LINK_APPLIED_BY[plan.link_time])  # fmt: skip
         return _run_processes(plan, sink, {LOCAL_HOST: []}, stop_requested)
     except TeleopError as exc:
         sink.info(f"error: {exc}")

@@ -23,34 +23,13 @@ cycles with :meth:`~HapticController.set_slave_wrenches` and
 :meth:`~HapticController.set_floor_heights`, which raise
 :class:`~tablis_teleop.core.errors.InputRejected` on bad samples.
 
-Slave feedback freshness across a link outage (issue 8). f_slave fades out
-when the newest slave sample is older than ``slave.timeout_s`` and back in
-when fresh samples return (smoothstep over ``slave.fade_s``, in
-:mod:`~tablis_teleop.core.haptics.feedback`). The age is the master's time
-minus the slave's stamp, so it needs one time base. A lockstep master that
-ran on unpaced while the link was down comes back *ahead* of the slave's
-time line and stays so (``tablis_sim``: pacing resumes with that offset),
-so every new sample would look old by the offset and the feedback would
-never return. Therefore the controller re-anchors when a sample ends a gap
-in arrivals longer than ``timeout_s`` while the feedback is stale, and its
-arrival lag (master time at arrival − stamp) exceeds that of the last fresh
-sample by more than ``timeout_s``: the jump becomes a time-base offset
-(``stamp_offset_s``, counted in ``feedback_reanchors``) taken out of every
-age from then on. The first sample back can arrive before the master's
-pacing has resumed (the pace clock is a separate, best-effort topic), so
-the master still runs ahead for a moment and the lag grows after the
-re-anchor (outage test runs: by 0.05 s over 0.15 s, and the feedback went
-stale again); for ``slave.reanchor_settle_s`` after a re-anchor the offset
-therefore also takes up any growth of the lag over the last fresh one.
-Outside that window, while the feedback is fresh, or while samples keep
-arriving, nothing is re-anchored, so samples that age over a working link
-still read as old; without a fresh sample ever seen (start-up) the stamps
-are taken as they are; samples newer than the corrected clock shrink the
-offset again (never below zero). A link delay spike longer than
-``timeout_s`` of master time would also end in a re-anchor; the lockstep
-sims see wall-time spikes scaled by their real-time factor (a 120 ms spike
-is ~12 ms of sim time), far below it.
-``HapticState.feedback_age_s`` is this offset-corrected age.
+Slave feedback freshness (issue 8): f_slave fades out when no new slave
+sample has arrived for ``slave.timeout_s`` and back in when samples return
+(smoothstep over ``slave.fade_s``, :mod:`~tablis_teleop.core.haptics.feedback`).
+A sample's arrival is the master cycle it was pushed for; its age by the
+stamps (master time − slave stamp: in a lockstep run both sims share one time
+base, so this is the link's delay in sim time) is reported as
+``HapticState.feedback_age_s`` and does not make it stale.
 """
 
 from __future__ import annotations
@@ -354,13 +333,7 @@ class HapticController:
         """Start over: no feedback, floors at 0, odometry at the origin, motors at ambient."""
         self.feedback.reset()
         # Feedback freshness across time-base jumps (module doc).
-        self.stamp_offset_s = 0.0  # master time - slave stamp offset taken out of ages (s)
-        self.feedback_reanchors = 0
         self._t_last_s: float | None = None  # time of the last cycle
-        self._feedback_stale = True
-        self._fresh_lag_s: float | None = None  # arrival lag of the last fresh sample (s)
-        self._arrival_s: float | None = None  # master time of the last accepted sample (s)
-        self._settle_until_s = -math.inf  # end of the settle window after a re-anchor (s)
         self.floor_heights = FloorHeights(self.config.floor)
         self.contacts.reset()
         self.odometry.reset()
@@ -374,38 +347,13 @@ class HapticController:
             self._thermal.reset()
 
     # --- inputs between cycles ---------------------------------------------------
-    def set_slave_wrenches(self, sample: LimbWrenches) -> None:
-        """New slave wrenches (slave world axes); InputRejected if unusable.
+    def set_slave_wrenches(self, sample: LimbWrenches, arrival_s: float | None = None) -> None:
+        """New slave wrenches (slave world axes) arrived at master time ``arrival_s``.
 
-        Re-anchors the slave's time base when the sample ends a stale phase
-        but looks old by more than ``slave.timeout_s`` (module doc).
+        ``arrival_s`` None: pushed between cycles, it counts from the next cycle.
+        Raises InputRejected if unusable.
         """
-        self.feedback.update(sample)
-        if self._t_last_s is None:
-            return
-        timeout_s = self.config.slave.timeout_s
-        lag_s = self._t_last_s - self.stamp_offset_s - sample.stamp_ns * 1e-9
-        if not self._feedback_stale:
-            settling = self._t_last_s <= self._settle_until_s
-            if settling and self._fresh_lag_s is not None and lag_s > self._fresh_lag_s:
-                # The master still ran ahead after the re-anchor (module doc).
-                self.stamp_offset_s += lag_s - self._fresh_lag_s
-                lag_s = self._fresh_lag_s
-            elif lag_s < 0.0 < self.stamp_offset_s:
-                # Newer than the corrected clock: the time lines came closer again.
-                self.stamp_offset_s = max(self.stamp_offset_s + lag_s, 0.0)
-                lag_s = self._t_last_s - self.stamp_offset_s - sample.stamp_ns * 1e-9
-            self._fresh_lag_s = lag_s
-        elif (
-            self._fresh_lag_s is not None
-            and self._arrival_s is not None
-            and self._t_last_s - self._arrival_s > timeout_s  # ends a gap in arrivals
-            and lag_s - self._fresh_lag_s > timeout_s
-        ):
-            self.stamp_offset_s += lag_s - self._fresh_lag_s
-            self.feedback_reanchors += 1
-            self._settle_until_s = self._t_last_s + self.config.slave.reanchor_settle_s
-        self._arrival_s = self._t_last_s
+        self.feedback.update(sample, arrival_s)
 
     def set_floor_heights(self, sample: FloorHeightsSample) -> None:
         """New floor heights under the slave's feet; InputRejected if unusable."""
@@ -498,8 +446,8 @@ class HapticController:
             contact,
             (floor_force[0], floor_force[1]),
         )
-        f_slave, age_s, stale = self.feedback.step(t_s - self.stamp_offset_s, dt_s, odom[2])
-        self._t_last_s, self._feedback_stale = t_s, stale
+        f_slave, age_s, stale = self.feedback.step(t_s, dt_s, odom[2])
+        self._t_last_s = t_s
         wrenches[0] = f_slave
         for limb_index in FEET:
             foot = limbs[limb_index]

@@ -13,10 +13,16 @@ order or broken:
   :class:`~tablis_teleop.core.errors.InputRejected` and is not used;
 * between samples the newest one is held (zero-order hold at the 1 kHz
   control rate);
-* when the newest sample is older than ``timeout_s`` the output fades to
-  zero along a smoothstep over ``fade_s`` — never frozen at its last value;
-  fresh samples fade it back in the same way, the filter restarted at the
-  new sample's steady state so there is no high-pass kick.
+* when no new sample has arrived for ``timeout_s`` (master time since the
+  newest one was accepted) the output fades to zero along a smoothstep over
+  ``fade_s`` — never frozen at its last value; fresh samples fade it back in
+  the same way, the filter restarted at the new sample's steady state so
+  there is no high-pass kick.
+
+Staleness is about arrivals, not stamps: over a link with a steady delay the
+samples keep coming and are fed back as they are, late by the delay (that is
+the delayed bilateral control the thesis studies); their age (master time −
+the sample's stamp, one time base in a lockstep run) is reported beside.
 """
 
 from __future__ import annotations
@@ -44,14 +50,10 @@ class SlaveFeedbackConfig:
     include_torque: bool = param(True, "feed back the moments as well as the forces")
     limbs: tuple[str, ...] = param(LIMBS, "limbs that receive f_slave")
     shaping: BandShapingConfig = field(default_factory=BandShapingConfig)
-    timeout_s: float = param(0.05, "feedback older than this fades out (s)", lo=0.001, hi=10.0)
-    fade_s: float = param(0.1, "duration of the fade out / in (s)", lo=0.001, hi=10.0)
-    reanchor_settle_s: float = param(
-        1.0,
-        "after a re-anchor the time-base offset follows a growing arrival lag this long (s)",
-        lo=0.0,
-        hi=10.0,
+    timeout_s: float = param(
+        0.05, "no new sample for this long: the feedback fades out (s)", lo=0.001, hi=10.0
     )
+    fade_s: float = param(0.1, "duration of the fade out / in (s)", lo=0.001, hi=10.0)
     max_force_n: float = param(5000.0, "larger slave forces are rejected as broken (N)", lo=1.0)
     max_torque_nm: float = param(1000.0, "larger slave moments are rejected (N m)", lo=0.1)
 
@@ -111,22 +113,35 @@ class SlaveFeedback:
         """Forget every sample (no feedback until the next one)."""
         self._wrenches = np.zeros((len(LIMBS), 6))
         self._stamp_s: float | None = None
+        self._arrival_s: float | None = None
         self._ramp = 0.0
         self._filter.reset()
         self.accepted = 0
 
-    def update(self, sample: LimbWrenches) -> None:
-        """Accept a new slave sample; InputRejected (sample unused) if it is bad or old."""
+    def update(self, sample: LimbWrenches, arrival_s: float | None = None) -> None:
+        """Accept a new slave sample that arrived at master time ``arrival_s``.
+
+        ``arrival_s`` None: it arrived since the last cycle (counts from the next one).
+
+        Raises:
+            InputRejected: a bad sample, or one not newer than the last (unused).
+
+        """
         stamp_s = sample.stamp_ns * 1e-9
         if self._stamp_s is not None and stamp_s <= self._stamp_s:
             raise InputRejected("stamp_ns", sample.stamp_ns, "not newer than the last sample")
         self._wrenches = validate_wrenches(sample, self.config)
         self._stamp_s = stamp_s
+        self._arrival_s = arrival_s
         self.accepted += 1
 
     def age_s(self, t_s: float) -> float:
-        """Age of the newest accepted sample at ``t_s`` (inf when there is none)."""
+        """Age of the newest accepted sample at ``t_s`` by its stamp (inf when none)."""
         return math.inf if self._stamp_s is None else t_s - self._stamp_s
+
+    def silent_s(self, t_s: float) -> float:
+        """Master time since the newest sample arrived (inf when none)."""
+        return math.inf if self._arrival_s is None else t_s - self._arrival_s
 
     def step(
         self, t_s: float, dt_s: float, yaw_master_in_world_rad: float
@@ -136,8 +151,10 @@ class SlaveFeedback:
         ``yaw_master_in_world_rad`` is the odometry yaw of the master frame in
         the slave's world; wrenches are rotated by its inverse.
         """
+        if self._arrival_s is None and self._stamp_s is not None:
+            self._arrival_s = t_s
         age = self.age_s(t_s)
-        stale = not age <= self.config.timeout_s
+        stale = not self.silent_s(t_s) <= self.config.timeout_s
         rate = dt_s / self.config.fade_s
         self._ramp = max(self._ramp - rate, 0.0) if stale else min(self._ramp + rate, 1.0)
         weight = smoothstep(self._ramp)

@@ -92,53 +92,43 @@ def _run(ctl, t, lag_s=lambda t_s: 0.0, gap=OUTAGE_S):
     return fz, stale
 
 
-def test_master_ahead_after_the_outage_reanchors_and_feedback_returns_smoothly():
-    # A lockstep master that ran on unpaced during the outage comes back 0.35 s ahead of
-    # the slave's time line: every new sample is 0.35 s old by the stamps.
+def test_a_steady_link_delay_is_fed_back_late_not_faded():
+    # Over a link with a 150 ms delay every sample is 0.15 s old by its stamp, but
+    # samples keep arriving: the feedback is on (late by the delay) and the age says so.
+    ctl = HapticController(MASTER, _feedback_only())
+    t = np.arange(2000) * DT
+    fz, stale = _run(ctl, t, lag_s=lambda t_s: 0.15, gap=(np.inf, np.inf))
+    assert not stale[5:].any()
+    assert fz[-1] == pytest.approx(fz[int(0.9 / DT)], rel=1e-6) and fz[-1] > 10.0
+    out = ctl.step(t[-1] + DT, DT, MASTER.q_home_rad, np.zeros(MASTER.n_joints))
+    assert out.haptic.feedback_age_s == pytest.approx(0.15 + DT, abs=1e-9)
+
+
+def test_samples_back_after_an_outage_with_a_new_lag_fade_back_in_smoothly():
+    # After the 2 s outage the samples come back 0.35 s late (a slower link): they
+    # arrive, so the feedback fades back in to the same steady value without a step.
     ctl = HapticController(MASTER, _feedback_only())
     t = np.arange(5000) * DT
     fz, stale = _run(ctl, t, lag_s=lambda t_s: 0.35 if t_s >= OUTAGE_S[1] else 0.0)
-    assert ctl.feedback_reanchors == 1
-    assert ctl.stamp_offset_s == pytest.approx(0.35, abs=2 * DT)
-    assert not stale[-1500:].any()
+    assert stale[t >= OUTAGE_S[0] + 0.1].any()
+    assert not stale[t >= OUTAGE_S[1]].any()
     steady_n = fz[int(0.9 / DT)]
     assert fz[-1] == pytest.approx(steady_n, rel=1e-3)
     bound = 1.5 * DT / ctl.config.slave.fade_s * 1.05
     assert np.abs(np.diff(fz)).max() <= bound * steady_n
 
 
-def test_no_reanchor_while_fresh_or_before_any_fresh_sample():
-    # Samples that age gradually over a working link (the delay grows 0.2 s per s
-    # from 1 s on) read as old: stale and faded out, no re-anchor.
+def test_arrival_times_decide_staleness_not_stamps():
+    # Samples pushed every 2 ms but for arrival times 80 ms apart (a link that
+    # delivers in bursts): stale between bursts longer than timeout_s.
     ctl = HapticController(MASTER, _feedback_only())
-    t = np.arange(2000) * DT
-    fz, stale = _run(ctl, t, lag_s=lambda t_s: max(t_s - 1.0, 0.0) * 0.2, gap=(np.inf, np.inf))
-    assert not stale[1000] and stale[-500:].all() and np.all(fz[-500:] == 0.0)
-    assert ctl.feedback_reanchors == 0 and ctl.stamp_offset_s == 0.0
-    # Old from the very first sample (no fresh sample ever seen): never re-anchored.
-    ctl = HapticController(MASTER, _feedback_only())
-    fz, stale = _run(ctl, t, lag_s=lambda t_s: 0.2, gap=(0.5, 0.7))
-    assert stale.all() and np.all(fz == 0.0) and ctl.feedback_reanchors == 0
-
-
-def test_lag_still_growing_after_the_reanchor_is_taken_up_while_settling():
-    # The first samples back arrive before the master's pacing has resumed: the lag is
-    # 0.30 s at the re-anchor and grows to 0.35 s over the next 0.15 s (the master still
-    # unpaced), then stays. Seen in the outage system test: without the settle window the
-    # age ends 0.05 s over the first fresh one, past timeout_s, and stays stale.
-    def lag_s(t_s: float) -> float:
-        return 0.0 if t_s < OUTAGE_S[1] else 0.30 + 0.05 * min((t_s - OUTAGE_S[1]) / 0.15, 1.0)
-
-    ctl = HapticController(MASTER, _feedback_only())
-    t = np.arange(5000) * DT
-    fz, stale = _run(ctl, t, lag_s=lag_s)
-    assert ctl.feedback_reanchors == 1
-    assert ctl.stamp_offset_s == pytest.approx(0.35, abs=2 * DT)
-    assert not stale[t >= OUTAGE_S[1]].any()
-    assert fz[-1] == pytest.approx(fz[int(0.9 / DT)], rel=1e-3)
-    # Growth after the window is a slow link again: it reads as old (stale, faded).
-    ctl = HapticController(MASTER, _feedback_only())
-    late = OUTAGE_S[1] + ctl.config.slave.reanchor_settle_s + 0.2
-    fz, stale = _run(ctl, t, lag_s=lambda t_s: lag_s(min(t_s, OUTAGE_S[1])) + (
-        0.0 if t_s < late else 0.2 * (t_s - late)))  # fmt: skip
-    assert ctl.feedback_reanchors == 1 and stale[-300:].all() and np.all(fz[-300:] == 0.0)
+    q, v = MASTER.q_home_rad, np.zeros(MASTER.n_joints)
+    stale = []
+    for k in range(1000):
+        t_s = k * DT
+        if k % 80 == 0:
+            ctl.set_slave_wrenches(_sample(t_s), arrival_s=t_s)
+        stale.append(ctl.step(t_s, DT, q, v).haptic.feedback_stale)
+    timeout = ctl.config.slave.timeout_s
+    expected = [k * DT - (k // 80 * 80) * DT > timeout for k in range(1000)]
+    assert stale == expected
