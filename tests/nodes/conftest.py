@@ -8,6 +8,12 @@ Usage::
         out = ros.collect(Msg, "/out")
         pub.publish(Msg(...))
         assert ros.spin_until(lambda: len(out) >= 1, timeout_s=5.0)
+
+Lockstep nodes (``use_sim_time``; humanoid_sim in ``mode: lockstep``) use
+reliable, transient-local streams: talk to them with ``LOCKSTEP_QOS`` from
+:mod:`tablis_teleop.nodes.lockstep` (a best-effort publisher does not match
+their subscriptions). A deadlock-guard stall escapes the executor as
+:class:`~tablis_teleop.core.lockstep.LockstepStall`: :meth:`RosHarness.spin_until_stall`.
 """
 
 from __future__ import annotations
@@ -24,6 +30,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
+from tablis_teleop.core.lockstep import LockstepStall
 from tablis_teleop.nodes.base import RELIABLE_QOS
 
 
@@ -67,6 +74,14 @@ class RosHarness:
                 return True
             self.executor.spin_once(timeout_sec=0.01)
         return predicate()
+
+    def spin_until_stall(self, timeout_s: float) -> LockstepStall:
+        """Spin until a node's deadlock guard raises; the error (fails after ``timeout_s``)."""
+        try:
+            self.spin_for(timeout_s)
+        except LockstepStall as stall:
+            return stall
+        pytest.fail(f"no lockstep stall within {timeout_s} s")
 
     def close(self) -> None:
         """Destroy every node and the context."""

@@ -1,4 +1,8 @@
-"""balance_assist node: stamp-matched assisted targets, held on bad input, safe stance on silence."""
+"""balance_assist node: stamp-matched assisted targets, held on bad input, safe stance on silence.
+
+Realtime (wall stamps, best effort, the watchdog) and lockstep (``use_sim_time``:
+the cycle of t waits for the sensors of t and the feedback of t - P).
+"""
 
 import time
 
@@ -6,17 +10,32 @@ import numpy as np
 import pytest
 from rclpy.parameter import Parameter
 from robot_targets import initial_targets
-from tablis_interfaces.msg import BalanceState, FootState, WholeBodyTargets
+from tablis_interfaces.msg import (
+    BalanceState,
+    FootState,
+    SlaveSensors,
+    StabilizerState,
+    WholeBodyCommand,
+    WholeBodyTargets,
+)
 
-from tablis_teleop.conversions import from_msg, to_msg
+from tablis_teleop.conversions import from_msg, header, ns_from_time, point, to_msg
 from tablis_teleop.core import types as ct
+from tablis_teleop.core.lockstep import Waiting
 from tablis_teleop.nodes.balance_assist import (
     ASSISTED_TOPIC,
+    COMMAND_TOPIC,
     OPERATOR_TOPIC,
+    SENSORS_TOPIC,
+    STABILIZER_TOPIC,
     STATE_TOPIC,
     BalanceAssistNode,
 )
 from tablis_teleop.nodes.base import STREAM_QOS
+from tablis_teleop.nodes.lockstep import LOCKSTEP_QOS
+
+P = 2_000_000  # the control period at rate_hz 500
+T0 = 10**9  # the first cycle (on the period grid)
 
 TALOS_SOLE = [Parameter("balance.sole_x_min_m", value=-0.105),
               Parameter("balance.sole_x_max_m", value=0.105),
@@ -24,14 +43,25 @@ TALOS_SOLE = [Parameter("balance.sole_x_min_m", value=-0.105),
               Parameter("balance.sole_y_max_m", value=0.065)]  # fmt: skip
 
 
-@pytest.fixture
-def chain(ros):
-    node = ros.add(BalanceAssistNode, parameter_overrides=TALOS_SOLE)
+def _realtime_chain(ros, **params):
+    overrides = [*TALOS_SOLE, *(Parameter(k, value=v) for k, v in params.items())]
+    node = ros.add(BalanceAssistNode, parameter_overrides=overrides)
     pub = ros.publisher(WholeBodyTargets, OPERATOR_TOPIC, STREAM_QOS)
     out = ros.collect(WholeBodyTargets, ASSISTED_TOPIC, STREAM_QOS)
     states = ros.collect(BalanceState, STATE_TOPIC, STREAM_QOS)
     ros.spin_for(0.3)
     return node, pub, out, states
+
+
+@pytest.fixture
+def chain(ros):
+    """A realtime node whose watchdog stays out of the way (2 s of silence).
+
+    On a loaded machine two wall-stamped samples can be more than the default
+    watchdog (50 ms) apart; its no-input cycle would then make the next sample
+    out of order. Only the silence test is about the watchdog.
+    """
+    return _realtime_chain(ros, watchdog_periods=1000.0)
 
 
 def _send(ros, pub, out, data):
@@ -81,12 +111,12 @@ def test_nan_sample_is_rejected_and_the_last_output_held(ros, chain):
     assert np.array_equal(held.com.position_m, good.com.position_m)
 
 
-def test_silence_brings_both_feet_down(ros, chain):
-    _node, pub, out, states = chain
+def test_silence_brings_both_feet_down(ros):
+    _node, pub, out, states = _realtime_chain(ros)
     for i in range(5):
         _send(ros, pub, out, initial_targets(time.time_ns(), i))
     # No more input: the watchdog (wall clock here) runs the no-input cycle.
-    assert ros.spin_until(lambda: len(out) > 50, timeout_s=10.0)
+    assert ros.spin_until(lambda: len(out) > 50, timeout_s=30.0)
     state = states[-1]
     assert state.left_foot.state in (FootState.SUPPORT, FootState.LOCKED_FOR_LANDING)
     assert state.right_foot.state in (FootState.SUPPORT, FootState.LOCKED_FOR_LANDING)
@@ -116,17 +146,177 @@ def test_landing_speed_and_com_cutoff_are_live(ros, chain):
     assert not result.successful and node.assist.config.com_cutoff_hz == 0.7
 
 
-def test_measured_zmp_comes_from_the_stabilizer_state(ros, chain):
-    node, _pub, _out, _states = chain
-    from tablis_interfaces.msg import StabilizerState
+# --- lockstep ---------------------------------------------------------------------
+def _lockstep(ros, prefix="", **params):
+    """A balance_assist on sim time and the probe's ends of its five topics.
 
-    from tablis_teleop.nodes.balance_assist import STABILIZER_TOPIC
+    ``prefix`` remaps every topic under it (a second node in the same test).
+    """
+    overrides = [*TALOS_SOLE, Parameter("use_sim_time", value=True)]
+    overrides += [Parameter(k, value=v) for k, v in params.items()]
+    inputs = {
+        "targets": (WholeBodyTargets, OPERATOR_TOPIC),
+        "sensors": (SlaveSensors, SENSORS_TOPIC),
+        "command": (WholeBodyCommand, COMMAND_TOPIC),
+        "stabilizer": (StabilizerState, STABILIZER_TOPIC),
+    }
+    topics = [topic for _, topic in inputs.values()] + [ASSISTED_TOPIC, STATE_TOPIC]
+    cli_args = None
+    if prefix:
+        cli_args = ["--ros-args", "-r", f"__node:=balance_assist_{prefix.strip('/')}"]
+        cli_args += [arg for topic in topics for arg in ("-r", f"{topic}:={prefix}{topic}")]
+    node = ros.add(BalanceAssistNode, parameter_overrides=overrides, cli_args=cli_args)
+    io = {
+        name: ros.publisher(kind, prefix + topic, LOCKSTEP_QOS)
+        for name, (kind, topic) in inputs.items()
+    }
+    io["out"] = ros.collect(WholeBodyTargets, prefix + ASSISTED_TOPIC, LOCKSTEP_QOS)
+    io["state"] = ros.collect(BalanceState, prefix + STATE_TOPIC, LOCKSTEP_QOS)
+    for name in inputs:
+        assert ros.spin_until(lambda n=name: io[n].get_subscription_count() >= 1, 5.0), name
+    ros.spin_for(0.3)
+    return node, io
 
-    pub = ros.publisher(StabilizerState, STABILIZER_TOPIC, STREAM_QOS)
-    msg = StabilizerState()
-    msg.zmp_measured.x, msg.zmp_measured.y, msg.zmp_measured_valid = 0.01, 0.05, True
-    assert ros.spin_until(lambda: (pub.publish(msg), node._measured_zmp is not None)[1],
-                          timeout_s=5.0)  # fmt: skip
-    assert np.allclose(node._measured_zmp[:2], (0.01, 0.05))
-    msg.zmp_measured_valid = False  # no loaded sole: no measured ZMP for the landing decision
-    assert ros.spin_until(lambda: (pub.publish(msg), node._measured_zmp is None)[1], timeout_s=5.0)
+
+def _sensors(stamp_ns: int, left=True, right=True) -> SlaveSensors:
+    msg = SlaveSensors(header=header(stamp_ns))
+    msg.left_foot.in_contact, msg.right_foot.in_contact = left, right
+    return msg
+
+
+def _command(stamp_ns: int, zmp_ref_xy) -> WholeBodyCommand:
+    return WholeBodyCommand(header=header(stamp_ns), zmp_ref=point((*zmp_ref_xy, 0.0)))
+
+
+def _stabilizer(stamp_ns: int, zmp_measured_xy) -> StabilizerState:
+    valid = zmp_measured_xy is not None
+    zmp = point((*zmp_measured_xy, 0.0)) if valid else point((0.0, 0.0, 0.0))
+    return StabilizerState(header=header(stamp_ns), zmp_measured=zmp, zmp_measured_valid=valid)
+
+
+def _stamps(messages) -> list[int]:
+    return [ns_from_time(m.header.stamp) for m in messages]
+
+
+def test_lockstep_cycle_waits_for_the_sensors_of_t_and_the_feedback_of_t_minus_p(ros):
+    node, io = _lockstep(ros)
+    assert node.lockstep
+    io["targets"].publish(to_msg(initial_targets(T0, 0)))
+    assert ros.spin_until(lambda: node.inbox.waiting == Waiting("sensors", T0), 5.0)
+    io["sensors"].publish(_sensors(T0))
+    # The first cycle has no previous one: no feedback to wait for.
+    assert ros.spin_until(lambda: len(io["out"]) == 1, timeout_s=10.0)
+    io["targets"].publish(to_msg(initial_targets(T0 + P, 1)))
+    io["sensors"].publish(_sensors(T0 + P))
+    assert ros.spin_until(lambda: node.inbox.waiting == Waiting("command", T0), 5.0)
+    io["command"].publish(_command(T0, (0.02, 0.01)))
+    assert ros.spin_until(lambda: node.inbox.waiting == Waiting("stabilizer", T0), 5.0)
+    ros.spin_for(0.3)
+    assert len(io["out"]) == 1  # no cycle of T0 + P without the stabilizer state of T0
+    io["stabilizer"].publish(_stabilizer(T0, (0.01, 0.05)))
+    assert ros.spin_until(lambda: len(io["out"]) == 2 and len(io["state"]) == 2, 10.0)
+    assert _stamps(io["out"]) == _stamps(io["state"]) == [T0, T0 + P]
+    # The cycle of T0 + P used the feedback of T0: the IK's ZMP reference and the
+    # stabilizer's measured ZMP (the sole wrenches at the commanded soles).
+    state = io["state"][-1]
+    assert (state.zmp_ref.x, state.zmp_ref.y) == (0.02, 0.01)
+    assert state.zmp_measured_valid
+    assert (state.zmp_measured.x, state.zmp_measured.y) == (0.01, 0.05)
+    # No loaded sole at T0 + P: no measured ZMP for the landing decision of T0 + 2P.
+    io["targets"].publish(to_msg(initial_targets(T0 + 2 * P, 2)))
+    io["sensors"].publish(_sensors(T0 + 2 * P))
+    io["command"].publish(_command(T0 + P, (0.03, 0.0)))
+    io["stabilizer"].publish(_stabilizer(T0 + P, None))
+    assert ros.spin_until(lambda: len(io["state"]) == 3, timeout_s=10.0)
+    assert not io["state"][-1].zmp_measured_valid
+    assert (io["state"][-1].zmp_ref.x, io["state"][-1].zmp_ref.y) == (0.03, 0.0)
+    assert node.rejections.count == 0
+
+
+def test_lockstep_with_floor_heights_the_cycle_waits_for_the_floors_of_t(ros):
+    from tablis_interfaces.msg import FloorHeights
+
+    from tablis_teleop.nodes.balance_assist import FLOOR_TOPIC
+
+    node, io = _lockstep(ros, use_floor_heights=True)
+    floors = ros.publisher(FloorHeights, FLOOR_TOPIC, LOCKSTEP_QOS)
+    assert ros.spin_until(lambda: floors.get_subscription_count() >= 1, 5.0)
+    io["targets"].publish(to_msg(initial_targets(T0, 0)))
+    io["sensors"].publish(_sensors(T0))
+    assert ros.spin_until(lambda: node.inbox.waiting == Waiting("floors", T0), 5.0)
+    ros.spin_for(0.3)
+    assert not io["out"]
+    msg = FloorHeights(header=header(T0), left_floor_height_m=0.05, right_floor_height_m=0.0)
+    floors.publish(msg)
+    assert ros.spin_until(lambda: len(io["state"]) == 1, timeout_s=10.0)
+    state = io["state"][0]
+    assert (state.left_foot.floor_height_m, state.right_foot.floor_height_m) == (0.05, 0.0)
+
+
+@pytest.mark.timeout(60)
+def test_lockstep_feedback_that_never_comes_stops_the_run(ros):
+    _node, io = _lockstep(ros, **{"lockstep.deadlock_guard_s": 1.0})
+    io["targets"].publish(to_msg(initial_targets(T0, 0)))
+    io["sensors"].publish(_sensors(T0))
+    assert ros.spin_until(lambda: len(io["out"]) == 1, timeout_s=10.0)
+    io["targets"].publish(to_msg(initial_targets(T0 + P, 1)))
+    io["sensors"].publish(_sensors(T0 + P))
+    io["command"].publish(_command(T0, (0.0, 0.0)))
+    stall = ros.spin_until_stall(timeout_s=15.0)
+    assert stall.stage == "balance_assist" and stall.topic == STABILIZER_TOPIC
+    assert stall.stamp_ns == T0 and stall.waited_s > 1.0
+    assert f"{STABILIZER_TOPIC} stamped 1.000 s" in str(stall)
+    # Lockstep has no watchdog: nothing was published while it waited.
+    assert _stamps(io["out"]) == [T0]
+
+
+def _inputs(k: int) -> dict:
+    """The inputs of cycle k: targets and sensors of t, feedback of t - P (varied per stamp)."""
+    t = T0 + k * P
+    return {
+        "targets": to_msg(initial_targets(t, k, (0.0, 0.01 * k, 0.0))),
+        "sensors": _sensors(t),
+        "command": _command(t - P, (0.002 * k, 0.001 * k)),
+        "stabilizer": _stabilizer(t - P, (0.001 * k, -0.002 * k) if k % 3 else None),
+    }
+
+
+def _run_in_order(ros, prefix: str, order: str, cycles: int = 8):
+    node, io = _lockstep(ros, prefix)
+    if order == "per_cycle":
+        for k in range(cycles):
+            for name, msg in _inputs(k).items():
+                if k > 0 or name in ("targets", "sensors"):  # no feedback before the first
+                    io[name].publish(msg)
+            assert ros.spin_until(lambda n=k: len(io["out"]) > n, timeout_s=10.0)
+    else:  # every stream at once, one after the other, the targets first
+        # What the node waits for after each stream, and the cycles run by then.
+        expected = {
+            "targets": (Waiting("sensors", T0), 0),
+            "sensors": (Waiting("command", T0), 1),
+            "stabilizer": (Waiting("command", T0), 1),
+        }
+        for name in ("targets", "sensors", "stabilizer", "command"):
+            for k in range(cycles):
+                if k > 0 or name in ("targets", "sensors"):
+                    io[name].publish(_inputs(k)[name])
+            if name in expected:
+                waiting, ran = expected[name]
+                assert ros.spin_until(
+                    lambda w=waiting, r=ran: node.inbox.waiting == w and len(io["out"]) == r,
+                    timeout_s=10.0,
+                ), name
+    assert ros.spin_until(lambda: len(io["out"]) == cycles and len(io["state"]) == cycles, 10.0)
+    assert _stamps(io["out"]) == [T0 + k * P for k in range(cycles)]
+    for msg in [*io["out"], *io["state"]]:
+        msg.trace = []  # wall times differ between the runs
+    return io["out"], io["state"]
+
+
+def test_lockstep_arrival_order_of_the_inputs_does_not_change_the_outputs(ros):
+    out_a, state_a = _run_in_order(ros, "/a", "per_cycle")
+    out_b, state_b = _run_in_order(ros, "/b", "stream_by_stream")
+    assert out_a == out_b
+    assert state_a == state_b
+    # The feedback differs per stamp, so a cycle paired with another stamp's would show.
+    assert len({(s.zmp_ref.x, s.zmp_measured_valid) for s in state_a}) > 2

@@ -1,11 +1,11 @@
-"""floor_height_detector node: one output per sensor sample, detections, bad input."""
+"""floor_height_detector node: one output per sensor sample, detections, bad input, lockstep."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 from rclpy.parameter import Parameter
-from tablis_interfaces.msg import FloorHeights, SlaveSensors, TeleopMode
+from tablis_interfaces.msg import FloorHeights, SlaveSensors, TeleopMode, WholeBodyCommand
 
 from tablis_teleop.conversions import ns_from_time, to_msg
 from tablis_teleop.core.errors import ConfigError
@@ -15,6 +15,7 @@ from tablis_teleop.core.stabilizer.types import SlaveSensors as SensorsData
 from tablis_teleop.core.types import LimbWrench, StageStamp
 from tablis_teleop.nodes.base import STREAM_QOS
 from tablis_teleop.nodes.floor_height_detector import FloorHeightDetectorNode
+from tablis_teleop.nodes.lockstep import LOCKSTEP_QOS
 from tablis_teleop.nodes.teleop_mode import MODE_QOS
 
 MS = 1_000_000
@@ -145,17 +146,59 @@ def test_a_bad_threshold_pair_fails_at_start(ros):
     assert "release_force_n" in str(info.value)
 
 
-def test_with_the_sim_the_standing_robot_is_on_the_default_floor(ros):
+def test_lockstep_answers_every_sample_once_in_order_and_a_repeat_alike(ros, robot):
+    node = ros.add(
+        FloorHeightDetectorNode, parameter_overrides=[Parameter("use_sim_time", value=True)]
+    )
+    assert node.lockstep
+    pub = ros.publisher(SlaveSensors, "/slave/sensors", LOCKSTEP_QOS)
+    out = ros.collect(FloorHeights, "/slave/floor_heights", LOCKSTEP_QOS)
+    assert ros.spin_until(lambda: pub.get_subscription_count() >= 1, timeout_s=5.0)
+    ros.spin_for(0.3)
+    steps = [
+        ((400.0, 400.0), 0.0),
+        ((0.0, 800.0), 0.3),
+        ((60.0, 740.0), 0.3),
+        ((60.0, 740.0), 0.3),
+        ((60.0, 740.0), 0.3),
+    ]
+    for k, (fz, knee_rad) in enumerate(steps):  # a burst: reliable, nothing is lost
+        pub.publish(sensors(robot, k * 2 * MS, fz=fz, knee_rad=knee_rad))
+    assert ros.spin_until(lambda: len(out) == 5, timeout_s=10.0)
+    assert [ns_from_time(m.header.stamp) for m in out] == [k * 2 * MS for k in range(5)]
+    assert [m.left_detected for m in out] == [False, False, True, True, True]
+    # The sample of the last stamp again (its producer asks again): the same answer.
+    pub.publish(sensors(robot, 4 * 2 * MS, fz=(0.0, 800.0)))
+    assert ros.spin_until(lambda: len(out) == 6, timeout_s=10.0)
+    assert out[-1] == out[-2]
+    assert node.rejections.count == 0
+
+
+def test_with_the_sim_the_standing_robot_is_on_the_default_floor(ros, robot):
+    from test_humanoid_sim import joint_command
+
     from sim.nodes.humanoid_sim import HumanoidSimNode
 
-    ros.add(HumanoidSimNode, parameter_overrides=[Parameter("command_timeout_s", value=5.0)])
-    node = ros.add(FloorHeightDetectorNode)
-    out = ros.collect(FloorHeights, "/slave/floor_heights", STREAM_QOS)
-    # Without joint commands the lockstep sim offers its t = 0 sample again every 0.1 s.
-    assert ros.spin_until(lambda: len(out) >= 2, timeout_s=15.0)
+    sim = ros.add(HumanoidSimNode)
+    command = ros.publisher(WholeBodyCommand, "/slave/joint_command", LOCKSTEP_QOS)
+    node = ros.add(
+        FloorHeightDetectorNode, parameter_overrides=[Parameter("use_sim_time", value=True)]
+    )
+    out = ros.collect(FloorHeights, "/slave/floor_heights", LOCKSTEP_QOS)
+    # The sim published its t = 0 sample before the detector existed: transient local.
+    assert ros.spin_until(lambda: len(out) == 1, timeout_s=15.0)
+    for _ in range(10):
+        t = sim.world.t_ns
+        command.publish(joint_command(robot, t))
+        assert ros.spin_until(lambda t=t: sim.world.t_ns > t, timeout_s=10.0)
+    assert ros.spin_until(lambda: len(out) == 11, timeout_s=10.0)
+    assert [ns_from_time(m.header.stamp) for m in out] == [k * 2 * MS for k in range(11)]
+    first = out[0]
+    assert (first.left_floor_height_m, first.right_floor_height_m) == (0.0, 0.0)
+    # The sim's first samples carry no sole force yet; when the feet load, the latch
+    # takes the floor they stand on: the flat floor, within a millimetre.
     for msg in out:
-        assert ns_from_time(msg.header.stamp) == 0
-        assert (msg.left_floor_height_m, msg.right_floor_height_m) == (0.0, 0.0)
+        assert abs(msg.left_floor_height_m) < 1e-3 and abs(msg.right_floor_height_m) < 1e-3
         assert [s.stage for s in msg.trace][-2:] == ["humanoid_sim", "floor_height_detector"]
     assert node.rejections.count == 0
     assert np.all(np.abs(node.detector.last.sole_z_m) < 1e-3)

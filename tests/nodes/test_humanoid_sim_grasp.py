@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from rclpy.parameter import Parameter
-from test_humanoid_sim import setup, step_lockstep
+from test_humanoid_sim import setup, step_lockstep, wait_for_start
 
 from sim.nodes.humanoid_sim import HumanoidSimNode
 from tablis_teleop.conversions import from_msg, ns_from_time
@@ -22,16 +22,15 @@ def robot():
 
 
 def test_the_grasped_pallet_weighs_on_both_hands_from_grasp_at_s(ros, robot):
-    node, io = setup(ros, command_timeout_s=5.0, scene="table_carry", grasp_object="pallet",
-                     grasp_at_s=0.05)  # fmt: skip
-    assert ros.spin_until(lambda: io["sensors"] and io["wrenches"], timeout_s=10.0)
+    node, io = setup(ros, scene="table_carry", grasp_object="pallet", grasp_at_s=0.05)
+    wait_for_start(ros, node, io)
     step_lockstep(ros, node, io, robot, 150)  # 0.3 s: grasp at 0.05 s, then 0.25 s of holding
     final = node.world.t_ns
-    assert ros.spin_until(lambda: ns_from_time(io["sensors"][-1].header.stamp) == final, 2.0)
-    assert ros.spin_until(lambda: ns_from_time(io["wrenches"][-1].header.stamp) == final, 2.0)
+    assert ros.spin_until(lambda: ns_from_time(io["sensors"][-1].header.stamp) == final, 5.0)
+    assert ros.spin_until(lambda: ns_from_time(io["wrenches"][-1].header.stamp) == final, 5.0)
     before = [from_msg(m) for m in io["sensors"] if ns_from_time(m.header.stamp) < 40 * MS]
     after = [from_msg(m) for m in io["sensors"] if ns_from_time(m.header.stamp) >= 250 * MS]
-    assert before and after
+    assert len(before) == 20 and len(after) == 26  # reliable: every sample of 0-38, 250-300 ms
     for s in before:  # free hands: nothing touches them
         assert not s.left_hand.in_contact and not s.right_hand.in_contact
     for s in after:  # each hand holds about half the pallet, pushed down

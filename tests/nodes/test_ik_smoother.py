@@ -1,4 +1,4 @@
-"""ik_smoother node: targets in, finite in-limit commands out, bad input held."""
+"""ik_smoother node: targets in, finite in-limit commands out, bad input held, lockstep order."""
 
 from pathlib import Path
 
@@ -17,6 +17,7 @@ from tablis_teleop.nodes.ik_smoother import (
     TARGETS_TOPIC,
     IkSmootherNode,
 )
+from tablis_teleop.nodes.lockstep import LOCKSTEP_QOS
 
 
 @pytest.fixture
@@ -25,6 +26,31 @@ def chain(ros):
     pub = ros.publisher(WholeBodyTargets, TARGETS_TOPIC, STREAM_QOS)
     commands = ros.collect(WholeBodyCommand, COMMAND_TOPIC, STREAM_QOS)
     states = ros.collect(IkState, STATE_TOPIC, STREAM_QOS)
+    ros.spin_for(0.3)
+    return node, pub, commands, states
+
+
+def _lockstep_chain(ros, prefix=""):
+    """An ik_smoother on sim time (reliable streams); ``prefix`` remaps its topics under it."""
+    from rclpy.parameter import Parameter
+
+    cli_args = None
+    if prefix:
+        cli_args = ["--ros-args", "-r", f"__node:=ik_smoother_{prefix.strip('/')}"]
+        cli_args += [
+            arg
+            for topic in (TARGETS_TOPIC, COMMAND_TOPIC, STATE_TOPIC)
+            for arg in ("-r", f"{topic}:={prefix}{topic}")
+        ]
+    node = ros.add(
+        IkSmootherNode,
+        parameter_overrides=[Parameter("use_sim_time", value=True)],
+        cli_args=cli_args,
+    )
+    pub = ros.publisher(WholeBodyTargets, prefix + TARGETS_TOPIC, LOCKSTEP_QOS)
+    commands = ros.collect(WholeBodyCommand, prefix + COMMAND_TOPIC, LOCKSTEP_QOS)
+    states = ros.collect(IkState, prefix + STATE_TOPIC, LOCKSTEP_QOS)
+    assert ros.spin_until(lambda: pub.get_subscription_count() >= 1, timeout_s=5.0)
     ros.spin_for(0.3)
     return node, pub, commands, states
 
@@ -242,3 +268,34 @@ def _rotation(quaternion_xyzw) -> np.ndarray:
     from tablis_teleop.core.kinematics.whole_body_ik import rotation_from_quaternion_xyzw
 
     return rotation_from_quaternion_xyzw(np.asarray(quaternion_xyzw))
+
+
+def test_lockstep_answers_every_sample_once_in_stamp_order(ros):
+    node, pub, commands, states = _lockstep_chain(ros)
+    assert node.lockstep
+    sent = [_initial_targets(10**9 + i * 2_000_000, i, (0.0, 0.002 * i, 0.0)) for i in range(10)]
+    for data in sent:  # a burst: reliable streams keep every sample, in order
+        pub.publish(to_msg(data))
+    assert ros.spin_until(lambda: len(commands) == 10 and len(states) == 10, timeout_s=10.0)
+    data = [from_msg(m) for m in commands]
+    assert [d.stamp_ns for d in data] == [s.stamp_ns for s in sent]
+    assert [d.seq for d in data] == list(range(1, 11))
+    assert all(np.isfinite(d.positions_rad).all() for d in data)
+    # The repeated last stamp (a producer asking again) gets the same command again.
+    pub.publish(to_msg(sent[-1]))
+    assert ros.spin_until(lambda: len(commands) == 11, timeout_s=10.0)
+    assert commands[-1] == commands[-2]
+    assert node.rejections.count == 0 and len(states) == 10
+
+
+def test_lockstep_and_realtime_give_the_same_commands(ros, chain):
+    _node, pub, commands, _states = chain
+    _lock_node, lock_pub, lock_commands, _ = _lockstep_chain(ros, "/lockstep")
+    for i in range(20):
+        data = _initial_targets(10**9 + i * 2_000_000, i, (0.0, 0.002 * i, 0.0))
+        ours = _send(ros, pub, commands, data, i)
+        theirs = _send(ros, lock_pub, lock_commands, data, i)
+        np.testing.assert_array_equal(ours.positions_rad, theirs.positions_rad)
+        np.testing.assert_array_equal(ours.velocities_radps, theirs.velocities_radps)
+        np.testing.assert_array_equal(ours.zmp_ref_m, theirs.zmp_ref_m)
+        assert ours.stamp_ns == theirs.stamp_ns == data.stamp_ns

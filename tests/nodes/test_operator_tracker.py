@@ -1,4 +1,4 @@
-"""operator_tracker node: realtime rate, lockstep on /clock, calibration, sources and bad files."""
+"""operator_tracker node: realtime rate, lockstep on /clock, calibration, sources, bad files, link."""
 
 from __future__ import annotations
 
@@ -13,12 +13,14 @@ from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Trigger
 from tablis_interfaces.msg import WholeBodyTargets
 
-from tablis_teleop.conversions import from_msg, time_from_ns, to_msg
+from tablis_teleop.conversions import from_msg, ns_from_time, time_from_ns, to_msg
 from tablis_teleop.core.errors import ConfigError
+from tablis_teleop.core.lockstep import Waiting
 from tablis_teleop.core.operator.replay import load_recording, write_csv
 from tablis_teleop.core.operator.sample import LEFT_HAND, RIGHT_HAND, OperatorSample
 from tablis_teleop.core.operator.scenarios import make_scenario
 from tablis_teleop.nodes.base import STREAM_QOS
+from tablis_teleop.nodes.lockstep import LINK_QOS, LOCKSTEP_QOS
 from tablis_teleop.nodes.operator_tracker import (
     STATUS_TOPIC,
     TARGETS_TOPIC,
@@ -44,8 +46,9 @@ def lockstep(ros):
     def make(**values):
         node = ros.add(OperatorTrackerNode,
                        parameter_overrides=_params(use_sim_time=True, **values))  # fmt: skip
-        clock = ros.publisher(Clock, "/clock")
-        targets = ros.collect(WholeBodyTargets, TARGETS_TOPIC, STREAM_QOS)
+        # Lockstep streams are reliable and transient local (as the sim's /clock).
+        clock = ros.publisher(Clock, "/clock", LOCKSTEP_QOS)
+        targets = ros.collect(WholeBodyTargets, TARGETS_TOPIC, LOCKSTEP_QOS)
         statuses = ros.collect(DiagnosticArray, STATUS_TOPIC)
         # rclpy's own time source and the tracker both subscribe to /clock.
         assert ros.spin_until(lambda: clock.get_subscription_count() >= 2, 5.0)
@@ -256,7 +259,7 @@ def test_tablis_source_follows_the_master_odometry_on_the_slave_clock(ros, locks
         status_rate_hz=100.0,
         **{"tracker.countdown_s": 0.1, "tracker.blend_s": 0.05},
     )
-    master = ros.publisher(type(_master_state_msg(0, 0.0)), "/master/state", STREAM_QOS)
+    master = ros.publisher(type(_master_state_msg(0, 0.0)), "/master/state", LINK_QOS)
     assert ros.spin_until(lambda: master.get_subscription_count() >= 1, 5.0)
     # No master state yet: the tracker waits with the robot's initial pose.
     drive([T0_NS + k * PERIOD_NS for k in range(5)])
@@ -267,10 +270,12 @@ def test_tablis_source_follows_the_master_odometry_on_the_slave_clock(ros, locks
     for k in range(5, 400):
         t_ns = T0_NS + k * PERIOD_NS
         x = 0.0 if k < 150 else min(0.2, (k - 150) * 0.001)
-        count = node.source.pushed
+        count, pushed = node.master_states_received, node.source.pushed
         master.publish(_master_state_msg(t_ns - lag_ns, x))
-        assert ros.spin_until(lambda c=count: node.source.pushed > c, 5.0)
+        assert ros.spin_until(lambda c=count: node.master_states_received > c, 5.0)
+        assert node.source.pushed == pushed  # received, but pushed only in the cycle ...
         drive([t_ns])
+        assert node.source.pushed == pushed + 1  # ... of the next clock period
     assert node.tracker.phase.name == "SYNC"
     last = from_msg(targets[-1])
     for limb in ("left_foot", "right_foot", "left_hand", "com"):
@@ -288,3 +293,52 @@ def test_tablis_source_follows_the_master_odometry_on_the_slave_clock(ros, locks
     held = from_msg(targets[-1])
     assert held.left_contact_intent.name == "LANDED" and held.right_contact_intent.name == "LANDED"
     assert float(_status(statuses[-1])["master_sample_age_s"]) > 0.2
+
+
+@pytest.mark.timeout(60)
+def test_tablis_source_over_the_sim_time_link_sees_the_profile_delay(ros, lockstep, tmp_path):
+    """link_mode sim: cycle t uses the newest master state the link delivered by t."""
+    profile = tmp_path / "fixed_10ms.yaml"
+    profile.write_text(
+        "name: fixed_10ms\ndelay_ms: {forward: 10.0, reverse: 10.0}\njitter_ms: 0.0\n"
+        "distribution: none\nloss_pct: 0.0\nbandwidth_mbit: 0.0\n"
+    )
+    node, drive, targets, statuses = lockstep(
+        source="tablis",
+        status_rate_hz=100.0,
+        **{
+            "lockstep.link_mode": "sim",
+            "lockstep.link_profile": str(profile),
+            "lockstep.deadlock_guard_s": 2.0,
+        },
+    )
+    master = ros.publisher(type(_master_state_msg(0, 0.0)), "/master/state", LINK_QOS)
+    assert ros.spin_until(lambda: master.get_subscription_count() >= 1, 5.0)
+    # The master runs 80 ms ahead of the slave (a burst): arrival time must not matter.
+    for k in range(40):
+        master.publish(_master_state_msg(k * PERIOD_NS, 0.001 * k))
+    assert ros.spin_until(lambda: node.master_states_received == 40, 5.0)
+    # The slave's run starts at sim time 0, like the master's.
+    drive([k * PERIOD_NS for k in range(45)])  # to 88 ms: the states sent by 78 ms suffice
+    # At 90 ms the state stamped 80 ms (not received yet) could be due: the cycle waits.
+    drive([45 * PERIOD_NS], expect_output=False)
+    wanted = Waiting("master_state", 40 * PERIOD_NS)
+    assert ros.spin_until(lambda: node.pump.inbox.waiting == wanted, 5.0)
+    ros.spin_for(0.3)
+    assert len(targets) == 45
+    master.publish(_master_state_msg(40 * PERIOD_NS, 0.04))
+    assert ros.spin_until(lambda: len(targets) == 46, 5.0)
+    assert [from_msg(m).stamp_ns for m in targets] == [k * PERIOD_NS for k in range(46)]
+    assert ros.spin_until(lambda: len(statuses) == 10, 5.0)
+    ages = {ns_from_time(m.header.stamp): _status(m)["master_sample_age_s"] for m in statuses}
+    # Before 10 ms nothing was delivered; from then on the state of t - 10 ms, exactly.
+    assert sorted(ages) == [k * 5 * PERIOD_NS for k in range(10)]  # every 5th cycle
+    assert ages[0] == "nan"
+    assert all(age == "0.0100" for stamp, age in ages.items() if stamp >= 10_000_000)
+    assert node.source.pushed == 41  # one per cycle from 10 ms on (stamps 0 ... 80 ms)
+    # The master stream stops for good: the slave does not run on without it.
+    drive([46 * PERIOD_NS], expect_output=False)
+    stall = ros.spin_until_stall(timeout_s=20.0)
+    assert stall.stage == "operator_tracker" and stall.topic == "/master/state"
+    assert stall.stamp_ns == 41 * PERIOD_NS and stall.waited_s > 2.0
+    assert len(targets) == 46

@@ -187,6 +187,7 @@ class TablisSimNode(Node):
         self.rejections = RejectionCounter(self, "torque commands")
         self.floor_rejections = RejectionCounter(self, "floor heights")
         self._floor_m = np.zeros(2)  # (left, right) master floor heights in use (m)
+        self._floor_stamp_ns: int | None = None  # the MasterState they came from
         self._held = np.zeros(len(self.joint_names))
         self._held_t_s = -math.inf
         self._commands_seen = 0
@@ -359,12 +360,15 @@ class TablisSimNode(Node):
         return intent_t
 
     def _on_master(self, msg: MasterState) -> None:
+        stamp_ns = ns_from_time(msg.header.stamp)
         heights = np.array([msg.left_floor_height_m, msg.right_floor_height_m])
-        self.pump.put("master_state", ns_from_time(msg.header.stamp), heights)
+        self.pump.put("master_state", stamp_ns, (stamp_ns, heights))
 
-    def _use_floor(self, heights: np.ndarray | None) -> None:
-        if heights is None:
+    def _use_floor(self, sample: tuple[int, np.ndarray] | None) -> None:
+        """Take the floor heights of a MasterState (each sample once: rejections count it once)."""
+        if sample is None or sample[0] == self._floor_stamp_ns:
             return
+        self._floor_stamp_ns, heights = sample
         finite = np.isfinite(heights)
         if not finite.all():
             self.floor_rejections.reject(
@@ -396,6 +400,9 @@ class TablisSimNode(Node):
             return
         if not self._started or stamp_ns != self._current_stamp_ns:
             return  # not the command of the current step (an earlier one again)
+        # The command of the step came: a wait for the MasterState is the pump's to guard
+        # (and to name in a stall), not this one's.
+        self.guard.wait_for(None)
         self.pump.put("command", stamp_ns, tau)
 
     def _run(self, cycle: Cycle) -> None:

@@ -12,11 +12,10 @@ analyses ``DIR/shaped`` and ``DIR/flat`` from an earlier run instead.
 the other, ``--runs shaped flat off`` adds a control run without force
 feedback (``off``). "hold std" is the spread of |f| over the steady press
 (0.5 s after the onset to 0.4 s before the release): the hard block's
-contact chatter, which a 1-10 Hz band misses. The share of humanoid_sim
-steps taken on a command timeout is printed: lockstep is exact only when
-it is 0 (a loaded machine can make the sim step on without the
-stabilizer's command; ``humanoid_sim.command_timeout_s``, 0.5 s by
-default, is how long it waits).
+contact chatter, which a 1-10 Hz band misses. Lockstep is exact: a sim
+never steps without the command of its step (on a loaded machine the runs
+only take longer; a stage that waits past ``lockstep.deadlock_guard_s`` ends
+its run with an error).
 
 Thesis 5.4, Fig 5.10-5.11. Run: ``teleop bench bilateral_contact [--out DIR | --bags DIR]``.
 """
@@ -140,12 +139,6 @@ def _finished(name: str, proc: subprocess.Popen) -> bool:
     return proc.returncode == 0
 
 
-def timeout_share(rec: Any) -> float:
-    """Share of humanoid_sim steps taken on a command timeout (lockstep not exact)."""
-    timeouts = rec.col("/slave/sensors", "command_timeouts")
-    return float(timeouts[-1] / max(len(timeouts), 1)) if len(timeouts) else float("nan")
-
-
 def table(results: dict[str, dict[str, dict[str, float]]]) -> str:
     """One row per run and hand."""
     head = (f"{'run':<7}{'block':<6}{'onset s':>8}  {'peak N':>13}  {'rise N/s':>13}  "
@@ -181,7 +174,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     )  # fmt: skip
     parser.add_argument(
         "--serial", action="store_true",
-        help="run the two one after the other (half the load, fewer lockstep timeouts)",
+        help="run the two one after the other (half the load)",
     )  # fmt: skip
     args = parser.parse_args(argv)
     if args.bags:
@@ -215,10 +208,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         for name, rec in recordings.items()
     }
     print(table(results))
-    print(
-        "humanoid_sim steps on a command timeout: "
-        + ", ".join(f"{name} {100 * timeout_share(rec):.1f} %" for name, rec in recordings.items())
-    )
     return 0
 
 

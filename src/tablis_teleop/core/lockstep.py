@@ -155,7 +155,12 @@ class _Buffer:
                 return  # lost on the link (counted by it)
             self.released.append((release_ns, stamp_ns))
         elif isinstance(rule, Latest):
+            # The newest received, even if stamped earlier (a restarted producer): the
+            # consumer judges its stamp. (Keeping the larger newest_ns left it unheld.)
             self.samples.clear()
+            self.samples[stamp_ns] = value
+            self.newest_ns = stamp_ns
+            return
         self.samples[stamp_ns] = value
         if self.newest_ns is None or stamp_ns > self.newest_ns:
             self.newest_ns = stamp_ns

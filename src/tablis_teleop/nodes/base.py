@@ -9,10 +9,17 @@ orchestrator understands:
 * 1  a lockstep stall (``LockstepStall``: the deadlock guard fired; stage, topic
      and stamp on one line), or anything else (a traceback: a bug; the
      orchestrator may restart the node).
+
+The node is spun by :class:`~tablis_teleop.nodes.executor.LeanExecutor` (a
+fraction of the stock executor's CPU per message) unless it has entities
+that executor does not serve (service clients), or ``TABLIS_EXECUTOR=stock``
+is set in the environment (for A/B measurements); then by rclpy's
+SingleThreadedExecutor.
 """
 
 from __future__ import annotations
 
+import os
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -24,6 +31,7 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from tablis_teleop.core.errors import ConfigError, InputRejected
 from tablis_teleop.core.lockstep import LockstepStall
+from tablis_teleop.nodes.executor import LeanExecutor, UnsupportedNode
 
 EXIT_CONFIG_ERROR = 2
 EXIT_FAILURE = 1
@@ -77,6 +85,20 @@ class RejectionCounter:
         )
 
 
+def make_executor(node: Node) -> LeanExecutor | SingleThreadedExecutor:
+    """The executor for ``node``'s process (see module docstring), ``node`` added."""
+    if os.environ.get("TABLIS_EXECUTOR", "lean") != "stock":
+        lean = LeanExecutor()
+        try:
+            lean.add_node(node)
+            return lean
+        except UnsupportedNode:
+            lean.shutdown()
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    return executor
+
+
 def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None) -> int:
     """Run one node until shutdown; return the process exit code (see module docstring)."""
     # rclpy's default signal handlers turn SIGINT and SIGTERM (the
@@ -85,8 +107,7 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None) -> 
     node = None
     try:
         node = factory()
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
+        executor = make_executor(node)
         executor.spin()
     except ConfigError as exc:
         print(f"configuration error: {exc}", file=sys.stderr, flush=True)

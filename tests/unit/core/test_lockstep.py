@@ -117,6 +117,20 @@ def test_latest_never_waits_and_gives_the_newest():
     assert inbox.latest("y") == "y3"
 
 
+def test_latest_takes_a_sample_stamped_earlier_than_the_newest_as_received():
+    # A restarted producer (its stamps start over): the newest received is used, and the
+    # consumer judges the stamp; it used to leave nothing held and the cycle raised KeyError.
+    inbox = Inbox("x", {"x": Latest(), "y": Latest()})
+    inbox.put("y", 20, "y20")
+    inbox.put("y", 10, "y10")
+    assert inbox.latest("y") == "y10"
+    inbox.put("x", 5, "x5")
+    (cycle,) = inbox.cycles()
+    assert cycle.inputs == {"x": "x5", "y": "y10"}
+    inbox.put("y", 10, "y10 again")  # a repeat of the held stamp: the first copy counts
+    assert inbox.latest("y") == "y10"
+
+
 def _delayed_link(delay_ms: float, jitter_ms: float = 0.0) -> SimLink:
     profile = LinkProfile(
         name="t", delay_ms=PerDirection(delay_ms, delay_ms), jitter_ms=jitter_ms,

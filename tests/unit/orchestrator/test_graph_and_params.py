@@ -133,7 +133,7 @@ def test_bad_link_profile_file(tmp_path):
 def test_link_on_single_host_graph_is_refused():
     with pytest.raises(ConfigError) as err:
         make_plan(RunOptions(graph="delay_probe_local", link="nominal"))
-    assert err.value.key == "--link"
+    assert err.value.key == "--link" and "has no link" in err.value.reason
 
 
 def test_two_host_plan_isolates_dds():
@@ -182,14 +182,69 @@ def test_bilateral_graphs_give_each_sim_its_own_clock():
     assert master and slave
     assert all(p.remaps.get("/clock") == "/master/clock" for p in master)
     assert all(p.remaps.get("/clock") == "/slave/clock" for p in slave)
-    assert by_name["tablis_sim"].params["pace_clock_topic"] == "/slave/clock"
+    # Emulated hosts: the link is in sim time, so the graph's pacing is switched off.
+    assert by_name["tablis_sim"].params["pace_clock_topic"] == ""
     assert by_name["operator_tracker"].params["source"] == "tablis"
     local = make_plan(RunOptions(graph="bilateral_local"))
     by_name = {p.name: p for p in local.nodes}
     assert by_name["tablis_sim"].params["clock_topic"] == "/master/clock"
-    assert by_name["tablis_sim"].params["pace_clock_topic"] == "/clock"
+    assert by_name["tablis_sim"].params["pace_clock_topic"] == ""  # no pacing: the link's time
     assert by_name["tablis_controller"].remaps == {"/clock": "/master/clock"}
     assert by_name["humanoid_sim"].remaps == {}
+
+
+def _link_params(plan):
+    return {p.name: {k: v for k, v in p.params.items() if k.startswith("lockstep.link_")}
+            for p in plan.nodes}  # fmt: skip
+
+
+def test_emulated_hosts_apply_the_link_in_sim_time_in_the_receiving_stages():
+    plan = make_plan(RunOptions(graph="bilateral_two_host", link="nominal", seed=7))
+    assert plan.link_time == "sim"
+    nominal = str(plan.profile_path)
+    assert nominal.endswith("nominal.yaml")
+    sim_link = {"lockstep.link_mode": "sim", "lockstep.link_profile": nominal,
+                "lockstep.link_seed": 7}  # fmt: skip
+    links = _link_params(plan)
+    # Every lockstep stage (the receivers of the link's streams among them) gets the run's
+    # link; nodes without the lockstep group get nothing.
+    for name in ("tablis_controller", "operator_tracker", "tablis_sim", "humanoid_sim"):
+        assert links[name] == sim_link, name
+    assert links["teleop_mode"] == {} and links["boundary_prober"] == {}
+    link = plan.to_dict()["link"]
+    assert (link["profile"], link["time"], link["seed"]) == ("nominal", "sim", 7)
+    assert "receiving stages" in link["applied_by"]
+    # The run layer sits under the command line: --set still wins.
+    over = make_plan(RunOptions(graph="bilateral_two_host", link="nominal",
+                                sets=("tablis_controller.lockstep.link_seed=3",)))  # fmt: skip
+    assert _link_params(over)["tablis_controller"]["lockstep.link_seed"] == 3
+
+
+def test_a_one_host_lockstep_graph_with_a_link_runs_it_in_sim_time():
+    plan = make_plan(RunOptions(graph="bilateral_local"))
+    assert plan.link_time == "sim" and plan.profile.name == "ideal"  # the graph's default
+    delayed = make_plan(RunOptions(graph="bilateral_local", link="nominal"))
+    assert delayed.link_time == "sim"
+    assert _link_params(delayed)["tablis_controller"]["lockstep.link_profile"].endswith(
+        "nominal.yaml"
+    )
+
+
+def test_a_per_host_run_keeps_wall_time_and_pacing():
+    plan = make_plan(RunOptions(graph="bilateral_two_host", only_host="master", addresses=()))
+    assert plan.link_time == "wall" and plan.profile is None
+    by_name = {p.name: p for p in plan.nodes}
+    assert by_name["tablis_sim"].params["pace_clock_topic"] == "/slave/clock"  # the graph's
+    assert _link_params(plan)["tablis_controller"] == {"lockstep.link_mode": "wall"}
+
+
+def test_link_time_of_realtime_and_linkless_graphs():
+    emulated = make_plan(RunOptions(graph="delay_probe", link="nominal"))
+    assert emulated.link_time == "emulator"  # realtime: the emulator delays in wall time
+    assert emulated.to_dict()["link"]["time"] == "emulator"
+    plain = make_plan(RunOptions(graph="unilateral"))
+    assert plain.link_time == "none" and plain.to_dict()["link"] is None
+    assert all(not v for v in _link_params(plain).values())
 
 
 def test_lockstep_duration_counts_the_slowest_hosts_clock():

@@ -1,0 +1,131 @@
+"""A lean single-node executor for the graph's node processes.
+
+rclpy's SingleThreadedExecutor rebuilds its wait set in Python on every wait
+(an ExitStack of handles, callback-group checks, a Task and a coroutine per
+callback): measured here at ~300 µs of CPU per message event, more than most
+of our stages compute. On a 2-core machine running a lockstep graph of six
+processes that plumbing, not the control, set the real-time factor.
+
+:class:`LeanExecutor` serves one node with the same rcl wait set (``rclpy``'s
+``_rclpy.WaitSet``) and calls the callbacks directly:
+
+* subscriptions (plain or ``raw``, with or without message info), in the
+  order rcl reports them ready, every ready one per wait;
+* timers (any clock, sim time included: rcl wakes the wait on a clock jump);
+* services (the parameter services, so ``ros2 param set`` and the mode
+  switch's remote parameters work as with the stock executor).
+
+What it does not serve, by design: service clients, guard conditions and
+waitables (the QoS event handlers rclpy adds to every publisher and
+subscription; their only default action is a log line on incompatible QoS).
+A node with clients or extra waitables is refused at :meth:`add_node`, so
+:func:`~tablis_teleop.nodes.base.run_node` falls back to the stock executor
+for it. Callbacks run in one thread, as with SingleThreadedExecutor, and an
+exception raised in one propagates out of :meth:`spin` unchanged.
+
+Shutdown: the context's SIGINT/SIGTERM guard condition is in every wait; when
+the context is no longer ok :meth:`spin` raises ExternalShutdownException, as
+the stock executor does.
+"""
+
+from __future__ import annotations
+
+from rclpy.event_handler import EventHandler
+from rclpy.executors import ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerGuardCondition
+from rclpy.subscription import Subscription
+
+WAIT_TIMEOUT_NS = 100_000_000  # re-check the context at least every 0.1 s
+
+
+class UnsupportedNode(ValueError):
+    """The node has entities this executor does not serve (clients, waitables)."""
+
+
+class LeanExecutor:
+    """Spins exactly one node; see the module docstring."""
+
+    def __init__(self) -> None:
+        self._node: Node | None = None
+        self._sigint: SignalHandlerGuardCondition | None = None
+        self._shape: tuple[int, int, int] = (-1, -1, -1)
+        self._wait_set = None
+
+    def add_node(self, node: Node) -> None:
+        """Serve ``node``; raises UnsupportedNode when it has clients or waitables."""
+        if any(True for _ in node.clients):
+            raise UnsupportedNode(f"{node.get_name()}: has service clients")
+        extra = [w for w in node.waitables if not isinstance(w, EventHandler)]
+        if extra:
+            raise UnsupportedNode(f"{node.get_name()}: has waitables {extra!r}")
+        self._node = node
+        self._sigint = SignalHandlerGuardCondition(node.context)
+
+    def spin(self) -> None:
+        """Serve callbacks until the context shuts down."""
+        node = self._node
+        if node is None:
+            raise RuntimeError("LeanExecutor.spin: no node added")
+        context = node.context
+        while context.ok():
+            self.spin_once(WAIT_TIMEOUT_NS)
+        raise ExternalShutdownException()
+
+    def spin_once(self, timeout_ns: int) -> None:
+        """Wait up to ``timeout_ns`` and run every callback that became ready."""
+        node = self._node
+        subs, timers, services = list(node.subscriptions), list(node.timers), list(node.services)
+        shape = (len(subs), len(timers), len(services))
+        if shape != self._shape:  # an entity was added or destroyed: size a new wait set
+            self._wait_set = _rclpy.WaitSet(
+                shape[0], 1, shape[1], 0, shape[2], 0, node.context.handle
+            )
+            self._shape = shape
+        ws = self._wait_set
+        ws.clear_entities()
+        for sub in subs:
+            ws.add_subscription(sub.handle)
+        for timer in timers:
+            ws.add_timer(timer.handle)
+        for srv in services:
+            ws.add_service(srv.handle)
+        ws.add_guard_condition(self._sigint.handle)
+        ws.wait(timeout_ns)
+        if not node.context.ok():
+            raise ExternalShutdownException()
+        if timers:
+            ready = ws.get_ready_entities("timer")
+            for timer in timers:
+                if timer.handle.pointer in ready and timer.handle.is_timer_ready():
+                    timer.handle.call_timer()
+                    timer.callback()
+        ready = ws.get_ready_entities("subscription")
+        if ready:
+            for sub in subs:
+                if sub.handle.pointer in ready:
+                    self._take(sub)
+        if services:
+            ready = ws.get_ready_entities("service")
+            for srv in services:
+                if srv.handle.pointer in ready:
+                    request, header = srv.handle.service_take_request(srv.srv_type.Request)
+                    if header is not None:
+                        srv.send_response(srv.callback(request, srv.srv_type.Response()), header)
+
+    @staticmethod
+    def _take(sub: Subscription) -> None:
+        taken = sub.handle.take_message(sub.msg_type, sub.raw)
+        if taken is None:
+            return
+        if sub._callback_type is Subscription.CallbackType.MessageOnly:
+            sub.callback(taken[0])
+        else:
+            sub.callback(*taken)
+
+    def shutdown(self) -> None:
+        """Release the signal guard condition."""
+        if self._sigint is not None:
+            self._sigint.destroy()
+            self._sigint = None
