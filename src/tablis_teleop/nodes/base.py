@@ -94,7 +94,7 @@ def make_executor(node: Node) -> LeanExecutor | SingleThreadedExecutor:
             return lean
         except UnsupportedNode:
             lean.shutdown()
-    executor = SingleThreadedExecutor()
+    executor = SingleThreadedExecutor(context=node.context)
     executor.add_node(node)
     return executor
 
