@@ -63,13 +63,15 @@ from tablis_interfaces.msg import LimbWrenches, SlaveGroundTruth, SlaveSensors, 
 
 from sim.carry import grasp_between_hands, grasp_forces_n
 from sim.world import HumanoidWorld, WorldConfig
-from tablis_teleop.conversions import append_stage, from_msg, time_from_ns, to_msg
+from tablis_teleop.conversions import append_stage, time_from_ns
 from tablis_teleop.core.config import param
 from tablis_teleop.core.errors import ConfigError, InputRejected
 from tablis_teleop.core.types import LimbWrench
 from tablis_teleop.nodes.base import STREAM_QOS, RejectionCounter, run_node, wall_ns
 from tablis_teleop.nodes.lockstep import LINK_QOS, LOCKSTEP_QOS, LockstepConfig, WaitGuard
+from tablis_teleop.nodes.messaging import publisher, subscribe
 from tablis_teleop.nodes.params import declare_params
+from tablis_teleop.wire import from_msg, to_msg
 
 SENSORS_TOPIC = "/slave/sensors"
 GROUND_TRUTH_TOPIC = "/slave/ground_truth"
@@ -141,13 +143,13 @@ class HumanoidSimNode(Node):
                               f"not an object of scene {c.scene!r} (objects: {known})")  # fmt: skip
         self._grasp: list[int] = []  # the two grasp constraints once grasped
         qos = LOCKSTEP_QOS if lockstep else STREAM_QOS
-        self._sensors_pub = self.create_publisher(SlaveSensors, SENSORS_TOPIC, qos)
-        self._truth_pub = self.create_publisher(SlaveGroundTruth, GROUND_TRUTH_TOPIC, STREAM_QOS)
+        self._sensors_pub = publisher(self, SlaveSensors, SENSORS_TOPIC, qos)
+        self._truth_pub = publisher(self, SlaveGroundTruth, GROUND_TRUTH_TOPIC, STREAM_QOS)
         # Limb wrenches cross the link to the master: a deep history (nodes/lockstep.py).
         wrench_qos = LINK_QOS if lockstep else STREAM_QOS
-        self._wrenches_pub = self.create_publisher(LimbWrenches, LIMB_WRENCHES_TOPIC, wrench_qos)
-        self._clock_pub = self.create_publisher(ClockMsg, "/clock", qos) if lockstep else None
-        self.create_subscription(WholeBodyCommand, JOINT_COMMAND_TOPIC, self._on_command, qos)
+        self._wrenches_pub = publisher(self, LimbWrenches, LIMB_WRENCHES_TOPIC, wrench_qos)
+        self._clock_pub = publisher(self, ClockMsg, "/clock", qos) if lockstep else None
+        subscribe(self, WholeBodyCommand, JOINT_COMMAND_TOPIC, self._on_command, qos)
         if lockstep:
             self.guard = WaitGuard(self, JOINT_COMMAND_TOPIC, c.lockstep.deadlock_guard_s)
             self._publish()

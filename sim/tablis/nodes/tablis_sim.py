@@ -91,13 +91,15 @@ from sim.tablis.intents import INTENTS, make_intent
 from sim.tablis.model import ARMATURE_RULES, DEFAULT_DESCRIPTION, home_pose, load_tablis
 from sim.tablis.operator import VirtualOperator
 from sim.tablis.world import TablisWorld, WorldConfig
-from tablis_teleop.conversions import header, ns_from_time, time_from_ns, to_msg
+from tablis_teleop.conversions import header, ns_from_time, time_from_ns
 from tablis_teleop.core.config import param
 from tablis_teleop.core.errors import InputRejected
 from tablis_teleop.core.lockstep import Cycle, Exact, Inbox, Latest
 from tablis_teleop.nodes.base import STREAM_QOS, RejectionCounter, run_node
 from tablis_teleop.nodes.lockstep import LOCKSTEP_QOS, LockstepConfig, LockstepPump, WaitGuard
+from tablis_teleop.nodes.messaging import publisher, subscribe
 from tablis_teleop.nodes.params import declare_params
+from tablis_teleop.wire import to_msg
 
 CLOCK_TOPIC = "/clock"
 JOINT_STATE_TOPIC = "/master/joint_states"
@@ -198,7 +200,7 @@ class TablisSimNode(Node):
         self.lockstep = c.mode == "lockstep"
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         qos = LOCKSTEP_QOS if self.lockstep else STREAM_QOS
-        self._clock_pub = self.create_publisher(ClockMsg, c.clock_topic, qos)
+        self._clock_pub = publisher(self, ClockMsg, c.clock_topic, qos)
         self._pace_s: float | None = None  # newest pace clock time (s)
         self._pace_offset_s = 0.0  # added to the pace time (a restarted pace clock)
         self._pace_wall_s = 0.0  # monotonic time of the newest pace message
@@ -208,11 +210,9 @@ class TablisSimNode(Node):
         self._paced_pending: Cycle | None = None  # a complete step pacing holds back
         self.pace_waits = 0  # steps that had to wait for the pace clock
         if self._pacing:
-            self.create_subscription(ClockMsg, c.pace_clock_topic, self._on_pace, PACE_QOS)
-        self._state_pub = self.create_publisher(JointState, JOINT_STATE_TOPIC, qos)
-        self._operator_pub = self.create_publisher(
-            VirtualOperatorStateMsg, OPERATOR_TOPIC, STREAM_QOS
-        )
+            subscribe(self, ClockMsg, c.pace_clock_topic, self._on_pace, PACE_QOS)
+        self._state_pub = publisher(self, JointState, JOINT_STATE_TOPIC, qos)
+        self._operator_pub = publisher(self, VirtualOperatorStateMsg, OPERATOR_TOPIC, STREAM_QOS)
         state_period_ns = round(c.master_state_period_s * 1e9)
         wait_state = self.lockstep and state_period_ns > 0
         rules = {
@@ -225,8 +225,8 @@ class TablisSimNode(Node):
             {"command": COMMAND_TOPIC, "master_state": MASTER_STATE_TOPIC},
         )  # fmt: skip
         self.guard = WaitGuard(self, COMMAND_TOPIC, c.lockstep.deadlock_guard_s)
-        self.create_subscription(JointState, COMMAND_TOPIC, self._on_command, qos)
-        self.create_subscription(MasterState, MASTER_STATE_TOPIC, self._on_master, qos)
+        subscribe(self, JointState, COMMAND_TOPIC, self._on_command, qos)
+        subscribe(self, MasterState, MASTER_STATE_TOPIC, self._on_master, qos)
         self._started_wall = time.monotonic()
         if self.lockstep:
             self.create_timer(0.05, self._on_pace_check, clock=self._steady)

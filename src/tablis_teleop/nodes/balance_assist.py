@@ -58,7 +58,7 @@ from tablis_interfaces.msg import (
     WholeBodyTargets,
 )
 
-from tablis_teleop.conversions import append_stage, from_msg, ns_from_time, to_msg, xyz
+from tablis_teleop.conversions import append_stage, ns_from_time, xyz
 from tablis_teleop.core.balance.assist import BalanceConfig
 from tablis_teleop.core.balance.com_limiter import LimitMode
 from tablis_teleop.core.config import param
@@ -66,7 +66,9 @@ from tablis_teleop.core.lockstep import NS_PER_S, Cycle, Exact, Inbox, Latest
 from tablis_teleop.core.stages.assist import AssistOutput, AssistStage
 from tablis_teleop.nodes.base import RejectionCounter, run_node, wall_ns
 from tablis_teleop.nodes.lockstep import LockstepConfig, LockstepPump, is_lockstep, stream_qos
+from tablis_teleop.nodes.messaging import publisher, subscribe
 from tablis_teleop.nodes.params import declare_params
+from tablis_teleop.wire import from_msg, to_msg
 
 OPERATOR_TOPIC = "/operator/targets"
 COMMAND_TOPIC = "/slave/whole_body_command"
@@ -126,18 +128,16 @@ class BalanceAssistNode(Node):
         self._last_msg: WholeBodyTargets | None = None
         self._seq = 0
         qos = stream_qos(self)
-        self._out = self.create_publisher(WholeBodyTargets, ASSISTED_TOPIC, qos)
-        self._state = self.create_publisher(BalanceState, STATE_TOPIC, qos)
+        self._out = publisher(self, WholeBodyTargets, ASSISTED_TOPIC, qos)
+        self._state = publisher(self, BalanceState, STATE_TOPIC, qos)
         self._subs = [
-            self.create_subscription(WholeBodyTargets, OPERATOR_TOPIC, self._on_targets, qos),
-            self.create_subscription(WholeBodyCommand, COMMAND_TOPIC, self._on_command, qos),
-            self.create_subscription(SlaveSensors, SENSORS_TOPIC, self._on_sensors, qos),
-            self.create_subscription(StabilizerState, STABILIZER_TOPIC, self._on_stabilizer, qos),
+            subscribe(self, WholeBodyTargets, OPERATOR_TOPIC, self._on_targets, qos),
+            subscribe(self, WholeBodyCommand, COMMAND_TOPIC, self._on_command, qos),
+            subscribe(self, SlaveSensors, SENSORS_TOPIC, self._on_sensors, qos),
+            subscribe(self, StabilizerState, STABILIZER_TOPIC, self._on_stabilizer, qos),
         ]
         if c.use_floor_heights:
-            self._subs.append(
-                self.create_subscription(FloorHeights, FLOOR_TOPIC, self._on_floor, qos)
-            )
+            self._subs.append(subscribe(self, FloorHeights, FLOOR_TOPIC, self._on_floor, qos))
         if not self.lockstep:
             self._watchdog = self.create_timer(1.0 / c.rate_hz, self._on_watchdog)
         self.get_logger().info(f"COM limit {c.limit_mode}, unknown terrain {c.unknown_terrain}")

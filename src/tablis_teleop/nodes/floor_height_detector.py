@@ -50,7 +50,7 @@ from dataclasses import dataclass, field, replace
 from rclpy.node import Node
 from tablis_interfaces.msg import FloorHeights, SlaveSensors, TeleopMode
 
-from tablis_teleop.conversions import append_stage, from_msg, to_msg
+from tablis_teleop.conversions import append_stage
 from tablis_teleop.core.config import param
 from tablis_teleop.core.errors import InputRejected
 from tablis_teleop.core.kinematics.robot_model import load_robot
@@ -65,8 +65,10 @@ from tablis_teleop.nodes.lockstep import (
     link_output_qos,
     stream_qos,
 )
+from tablis_teleop.nodes.messaging import publisher, subscribe
 from tablis_teleop.nodes.params import declare_params
 from tablis_teleop.nodes.teleop_mode import MODE_QOS, MODE_TOPIC
+from tablis_teleop.wire import from_msg, to_msg
 
 SENSORS_TOPIC = "/slave/sensors"
 FLOOR_TOPIC = "/slave/floor_heights"
@@ -109,10 +111,10 @@ class FloorHeightDetectorNode(Node):
         )  # fmt: skip
         self._received_ns = 0
         self._last_msg: FloorHeights | None = None
-        self._pub = self.create_publisher(FloorHeights, FLOOR_TOPIC, link_output_qos(self))
-        self.create_subscription(SlaveSensors, SENSORS_TOPIC, self._on_sensors, stream_qos(self))
+        self._pub = publisher(self, FloorHeights, FLOOR_TOPIC, link_output_qos(self))
+        subscribe(self, SlaveSensors, SENSORS_TOPIC, self._on_sensors, stream_qos(self))
         if c.only_in_unknown_terrain:
-            self.create_subscription(TeleopMode, MODE_TOPIC, self._on_mode, MODE_QOS)
+            subscribe(self, TeleopMode, MODE_TOPIC, self._on_mode, MODE_QOS)
         self.get_logger().info(
             f"robot {c.robot}: detect > {c.floor.detect_force_n:g} N, release < "
             f"{c.floor.release_force_n:g} N for {c.floor.reset_hold_s:g} s"

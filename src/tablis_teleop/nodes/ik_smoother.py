@@ -44,13 +44,7 @@ from dataclasses import dataclass, field, replace
 from rclpy.node import Node
 from tablis_interfaces.msg import IkState, TeleopMode, WholeBodyCommand, WholeBodyTargets
 
-from tablis_teleop.conversions import (
-    append_stage,
-    from_msg,
-    header,
-    to_msg,
-    trace_to_msg,
-)
+from tablis_teleop.conversions import append_stage, header, trace_to_msg
 from tablis_teleop.core.config import param
 from tablis_teleop.core.errors import InputRejected
 from tablis_teleop.core.kinematics.dual_arm import DualArmConfig
@@ -62,8 +56,10 @@ from tablis_teleop.core.lockstep import Cycle, Exact, Inbox, Latest
 from tablis_teleop.core.stages.ik import IkStage
 from tablis_teleop.nodes.base import RejectionCounter, run_node, wall_ns
 from tablis_teleop.nodes.lockstep import LockstepConfig, LockstepPump, is_lockstep, stream_qos
+from tablis_teleop.nodes.messaging import publisher, subscribe
 from tablis_teleop.nodes.params import declare_params
 from tablis_teleop.nodes.teleop_mode import MODE_QOS, MODE_TOPIC
+from tablis_teleop.wire import from_msg, to_msg
 
 TARGETS_TOPIC = "/slave/assisted_targets"
 COMMAND_TOPIC = "/slave/whole_body_command"
@@ -115,10 +111,10 @@ class IkSmootherNode(Node):
         self._received_ns = 0
         self._last_msg: WholeBodyCommand | None = None
         qos = stream_qos(self)
-        self._cmd_pub = self.create_publisher(WholeBodyCommand, COMMAND_TOPIC, qos)
-        self._state_pub = self.create_publisher(IkState, STATE_TOPIC, qos)
-        self._sub = self.create_subscription(WholeBodyTargets, TARGETS_TOPIC, self._on_targets, qos)
-        self._mode_sub = self.create_subscription(TeleopMode, MODE_TOPIC, self._on_mode, MODE_QOS)
+        self._cmd_pub = publisher(self, WholeBodyCommand, COMMAND_TOPIC, qos)
+        self._state_pub = publisher(self, IkState, STATE_TOPIC, qos)
+        self._sub = subscribe(self, WholeBodyTargets, TARGETS_TOPIC, self._on_targets, qos)
+        self._mode_sub = subscribe(self, TeleopMode, MODE_TOPIC, self._on_mode, MODE_QOS)
         self.get_logger().info(
             f"robot {self.robot.config.name}: {self.robot.n_joints} joints, "
             f"{c.iterations_per_cycle} LM iteration(s) per cycle"

@@ -68,7 +68,7 @@ from std_srvs.srv import Trigger
 from tablis_interfaces.msg import MasterState, WholeBodyTargets
 from tablis_interfaces.srv import SetTeleopMode
 
-from tablis_teleop.conversions import append_stage, from_msg, header, ns_from_time, to_msg
+from tablis_teleop.conversions import append_stage, header, ns_from_time
 from tablis_teleop.core.config import param
 from tablis_teleop.core.kinematics.robot_model import load_robot
 from tablis_teleop.core.kinematics.whole_body_ik import targets_from_posture
@@ -93,7 +93,9 @@ from tablis_teleop.nodes.lockstep import (
     remote_rule,
     stream_qos,
 )
+from tablis_teleop.nodes.messaging import publisher, subscribe
 from tablis_teleop.nodes.params import declare_params
+from tablis_teleop.wire import from_msg, to_msg
 
 TARGETS_TOPIC = "/operator/targets"
 STATUS_TOPIC = "/operator/status"
@@ -170,8 +172,8 @@ class OperatorTrackerNode(Node):
         self._tablis = self.source if isinstance(self.source, TablisSource) else None
         self.lockstep = is_lockstep(self)
         qos = stream_qos(self)
-        self._pub = self.create_publisher(WholeBodyTargets, TARGETS_TOPIC, qos)
-        self._status_pub = self.create_publisher(DiagnosticArray, STATUS_TOPIC, RELIABLE_QOS)
+        self._pub = publisher(self, WholeBodyTargets, TARGETS_TOPIC, qos)
+        self._status_pub = publisher(self, DiagnosticArray, STATUS_TOPIC, RELIABLE_QOS)
         self._calibrate_srv = self.create_service(Trigger, "~/calibrate", self._on_calibrate)
         self.pump = LockstepPump(
             self, self._make_inbox(), self._run,
@@ -179,11 +181,11 @@ class OperatorTrackerNode(Node):
             {"clock": CLOCK_TOPIC, "master_state": MASTER_STATE_TOPIC},
         )  # fmt: skip
         if self._tablis is not None:
-            self._master_sub = self.create_subscription(
+            self._master_sub = subscribe(self,
                 MasterState, MASTER_STATE_TOPIC, self._on_master_state, link_input_qos(self),
             )  # fmt: skip
         if self.lockstep:
-            self._clock_sub = self.create_subscription(Clock, CLOCK_TOPIC, self._on_clock, qos)
+            self._clock_sub = subscribe(self, Clock, CLOCK_TOPIC, self._on_clock, qos)
         else:
             self._timer = self.create_timer(1.0 / c.rate_hz, self._on_timer)
         self.get_logger().info(

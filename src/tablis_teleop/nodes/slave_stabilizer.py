@@ -48,14 +48,7 @@ from dataclasses import dataclass, field, replace
 from rclpy.node import Node
 from tablis_interfaces.msg import FloorHeights, SlaveSensors, StabilizerState, WholeBodyCommand
 
-from tablis_teleop.conversions import (
-    append_stage,
-    from_msg,
-    ns_from_time,
-    time_from_ns,
-    to_msg,
-    trace_to_msg,
-)
+from tablis_teleop.conversions import append_stage, ns_from_time, time_from_ns, trace_to_msg
 from tablis_teleop.core.config import param
 from tablis_teleop.core.kinematics.robot_model import load_robot
 from tablis_teleop.core.lockstep import Cycle, Exact, Inbox, Latest
@@ -64,8 +57,10 @@ from tablis_teleop.core.stabilizer.stabilizer import StabilizerConfig
 from tablis_teleop.core.stages.stabilizer import StabilizerStage
 from tablis_teleop.nodes.base import RejectionCounter, run_node, wall_ns
 from tablis_teleop.nodes.lockstep import LockstepConfig, LockstepPump, is_lockstep, stream_qos
+from tablis_teleop.nodes.messaging import publisher, subscribe
 from tablis_teleop.nodes.params import declare_params
 from tablis_teleop.nodes.probe_reflector import ProbeReflector
+from tablis_teleop.wire import from_msg, to_msg
 
 SENSORS_TOPIC = "/slave/sensors"
 WHOLE_BODY_TOPIC = "/slave/whole_body_command"
@@ -116,12 +111,12 @@ class SlaveStabilizerNode(Node):
         self._last_output: WholeBodyCommand | None = None
         self._last_state: StabilizerState | None = None
         qos = stream_qos(self)
-        self._cmd_pub = self.create_publisher(WholeBodyCommand, JOINT_COMMAND_TOPIC, qos)
-        self._state_pub = self.create_publisher(StabilizerState, STATE_TOPIC, qos)
-        self.create_subscription(SlaveSensors, SENSORS_TOPIC, self._on_sensors, qos)
-        self.create_subscription(WholeBodyCommand, WHOLE_BODY_TOPIC, self._on_command, qos)
+        self._cmd_pub = publisher(self, WholeBodyCommand, JOINT_COMMAND_TOPIC, qos)
+        self._state_pub = publisher(self, StabilizerState, STATE_TOPIC, qos)
+        subscribe(self, SlaveSensors, SENSORS_TOPIC, self._on_sensors, qos)
+        subscribe(self, WholeBodyCommand, WHOLE_BODY_TOPIC, self._on_command, qos)
         if c.use_floor_heights:
-            self.create_subscription(FloorHeights, FLOOR_TOPIC, self._on_floor, qos)
+            subscribe(self, FloorHeights, FLOOR_TOPIC, self._on_floor, qos)
         self.reflector = ProbeReflector(self, "slave")
         # The heap built so far (models, IK buffers) never changes: keep it out of the
         # collector's way so a collection does not land in a control cycle.

@@ -65,7 +65,7 @@ from tablis_interfaces.msg import FloorHeights, HapticState, LimbWrenches, Maste
 from tablis_interfaces.msg import MotorThermalState as MotorThermalStateMsg
 
 from sim.tablis.model import DEFAULT_DESCRIPTION, joint_thermal, load_tablis
-from tablis_teleop.conversions import append_stage, from_msg, header, ns_from_time, to_msg
+from tablis_teleop.conversions import append_stage, header, ns_from_time
 from tablis_teleop.core.config import param
 from tablis_teleop.core.errors import InputRejected
 from tablis_teleop.core.haptics.controller import HapticController, HapticControllerConfig
@@ -82,9 +82,11 @@ from tablis_teleop.nodes.lockstep import (
     remote_rule,
     stream_qos,
 )
+from tablis_teleop.nodes.messaging import publisher, subscribe
 from tablis_teleop.nodes.params import declare_params
 from tablis_teleop.nodes.probe_reflector import ProbeReflector
 from tablis_teleop.nodes.teleop_mode import MODE_QOS, MODE_TOPIC
+from tablis_teleop.wire import from_msg, to_msg
 
 JOINT_STATE_TOPIC = "/master/joint_states"
 COMMAND_TOPIC = "/master/joint_torque_command"
@@ -151,14 +153,14 @@ class TablisControllerNode(Node):
         guard_s = c.lockstep.deadlock_guard_s if self.lockstep else None
         self.pump = LockstepPump(self, Inbox("joint_state", rules), self._run, guard_s, topics)
         qos, remote = stream_qos(self), link_input_qos(self)
-        self._cmd_pub = self.create_publisher(JointState, COMMAND_TOPIC, qos)
-        self._haptic_pub = self.create_publisher(HapticState, HAPTIC_TOPIC, STREAM_QOS)
-        self._state_pub = self.create_publisher(MasterState, STATE_TOPIC, link_output_qos(self))
-        self._thermal_pub = self.create_publisher(MotorThermalStateMsg, THERMAL_TOPIC, STREAM_QOS)
-        self.create_subscription(JointState, JOINT_STATE_TOPIC, self._on_joint_state, qos)
-        self.create_subscription(LimbWrenches, WRENCHES_TOPIC, self._on_wrenches, remote)
-        self.create_subscription(FloorHeights, FLOOR_TOPIC, self._on_floor, remote)
-        self.create_subscription(TeleopMode, MODE_TOPIC, self._on_mode, MODE_QOS)
+        self._cmd_pub = publisher(self, JointState, COMMAND_TOPIC, qos)
+        self._haptic_pub = publisher(self, HapticState, HAPTIC_TOPIC, STREAM_QOS)
+        self._state_pub = publisher(self, MasterState, STATE_TOPIC, link_output_qos(self))
+        self._thermal_pub = publisher(self, MotorThermalStateMsg, THERMAL_TOPIC, STREAM_QOS)
+        subscribe(self, JointState, JOINT_STATE_TOPIC, self._on_joint_state, qos)
+        subscribe(self, LimbWrenches, WRENCHES_TOPIC, self._on_wrenches, remote)
+        subscribe(self, FloorHeights, FLOOR_TOPIC, self._on_floor, remote)
+        subscribe(self, TeleopMode, MODE_TOPIC, self._on_mode, MODE_QOS)
         self.reflector = ProbeReflector(self, "master")
         self.get_logger().info(
             f"TABLIS {self.tablis.description.name}: {len(self.joint_names)} joints, "
