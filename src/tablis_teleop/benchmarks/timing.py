@@ -1,0 +1,155 @@
+"""Where a graph's time goes: RTF, lockstep counters, CPU per process per sim second.
+
+    ./bringup_scripts/teleop bench timing [--graph unilateral] [--duration 5]
+        [--scenario walk_forward] [--link PROFILE] [--seed N] [--set NODE.KEY=VALUE ...]
+
+Runs ``teleop run`` as a user would (a subprocess, every node its own
+process) and samples ``/proc`` of its process tree every 0.5 s. Prints:
+
+* the humanoid sim's summary: sim seconds, wall seconds, real-time factor
+  (sim / wall, from the sim's first step), its stale-command and overrun
+  counters (0 in every lockstep run);
+* per process (node name): CPU seconds during the run phase (from "graph
+  ready" to the end) and CPU milliseconds per sim second; their sum is the
+  machine's cost of one second of robot time;
+* the wall time to graph readiness (process start, imports, discovery).
+
+CPU is utime + stime of all threads (DDS threads included). On a shared
+machine the RTF is the load's as much as the code's; the CPU per sim second
+is the steadier number. Run one benchmark at a time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from tablis_teleop.orchestrator.graph import REPO_ROOT
+
+TELEOP = REPO_ROOT / "bringup_scripts" / "teleop"
+CLK_TCK = os.sysconf("SC_CLK_TCK")
+SUMMARY = re.compile(
+    r"summary: sim (?P<sim>[\d.]+) s in (?P<wall>[\d.]+) s wall \(RTF (?P<rtf>[\d.]+)\), "
+    r"(?P<steps>\d+) steps, (?P<stale>\d+) stale commands, (?P<overruns>\d+) overruns"
+)
+NODE = re.compile(r"__node:=(\S+)")
+
+
+def _name(cmdline: str) -> str:
+    """The node name (``__node:=``), else the module run with ``-m``, else the program."""
+    node = NODE.search(cmdline)
+    if node:
+        return node.group(1)
+    parts = cmdline.split()
+    if "-m" in parts[:-1]:
+        return parts[parts.index("-m") + 1]
+    return Path(parts[0]).name if parts else "?"
+
+
+def _tree_cpu(root: int) -> dict[int, tuple[str, float]]:
+    """{pid: (name, cpu seconds)} of ``root`` and its descendants."""
+    parents: dict[int, int] = {}
+    stats: dict[int, tuple[str, float]] = {}
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            stat = (entry / "stat").read_text()
+            cmdline = (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode()
+        except OSError:
+            continue
+        fields = stat[stat.rfind(")") + 2 :].split()
+        pid = int(entry.name)
+        parents[pid] = int(fields[1])
+        stats[pid] = (_name(cmdline), (int(fields[11]) + int(fields[12])) / CLK_TCK)
+    tree, frontier = {root}, [root]
+    while frontier:
+        parent = frontier.pop()
+        for pid, ppid in parents.items():
+            if ppid == parent and pid not in tree:
+                tree.add(pid)
+                frontier.append(pid)
+    return {pid: stats[pid] for pid in tree if pid in stats}
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``teleop bench timing``."""
+    ap = argparse.ArgumentParser(prog="teleop bench timing", description=__doc__.split("\n")[0])
+    ap.add_argument("--graph", default="unilateral")
+    ap.add_argument("--duration", type=float, default=5.0, help="sim seconds (default 5)")
+    ap.add_argument("--scenario", default=None)
+    ap.add_argument("--link", default=None)
+    ap.add_argument("--seed", type=int, default=None)
+    ap.add_argument("--set", action="append", default=[], metavar="NODE.KEY=VALUE")
+    args = ap.parse_args(argv)
+    cmd = [str(TELEOP), "run", "--graph", args.graph, "--duration", f"{args.duration:g}"]
+    for flag, value in (
+        ("--scenario", args.scenario),
+        ("--link", args.link),
+        ("--seed", args.seed),
+    ):
+        if value is not None:
+            cmd += [flag, str(value)]
+    for item in args.set:
+        cmd += ["--set", item]
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    started = time.monotonic()
+    proc = subprocess.Popen(
+        cmd,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        env=env,
+        stdin=subprocess.DEVNULL,
+        bufsize=1,
+    )
+    lines: list[str] = []
+    at_ready: dict[int, tuple[str, float]] | None = None
+    ready_s = None
+    last: dict[int, tuple[str, float]] = {}
+    os.set_blocking(proc.stdout.fileno(), False)
+    while proc.poll() is None:
+        for line in iter(proc.stdout.readline, ""):
+            lines.append(line)
+            if at_ready is None and " ready in " in line:
+                ready_s = time.monotonic() - started
+                at_ready = _tree_cpu(proc.pid)
+        sample = _tree_cpu(proc.pid)
+        for pid, (name, cpu_s) in sample.items():
+            known = last.get(pid, (name, 0.0))[0]
+            last[pid] = (known if name == "?" else name, cpu_s)  # an exited one has no cmdline
+        time.sleep(0.5)
+    lines += proc.stdout.read().splitlines(keepends=True)
+    output = "".join(lines)
+    summary = SUMMARY.search(output)
+    if proc.returncode != 0 or summary is None or at_ready is None:
+        print(output[-4000:], file=sys.stderr)
+        print(f"timing: the run failed (exit {proc.returncode})", file=sys.stderr)
+        return 1
+    sim_s = float(summary["sim"])
+    print(
+        f"graph {args.graph}, {sim_s:.2f} s sim in {float(summary['wall']):.1f} s wall "
+        f"(RTF {float(summary['rtf']):.3f}), ready after {ready_s:.1f} s; "
+        f"{summary['steps']} steps, {summary['stale']} stale commands, "
+        f"{summary['overruns']} overruns"
+    )
+    rows = []
+    for pid, (name, cpu_s) in last.items():
+        run_s = cpu_s - at_ready.get(pid, (name, 0.0))[1]
+        rows.append((run_s, name))
+    rows.sort(reverse=True)
+    total = sum(r for r, _ in rows)
+    print(f"{'process':28s} {'CPU s (run)':>12s} {'CPU ms / sim s':>15s}")
+    for run_s, name in rows:
+        print(f"{name:28s} {run_s:12.2f} {1000.0 * run_s / sim_s:15.0f}")
+    print(f"{'total':28s} {total:12.2f} {1000.0 * total / sim_s:15.0f}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
