@@ -14,7 +14,7 @@ pytestmark = pytest.mark.slow
 
 SUMMARY = re.compile(
     r"summary: sim (?P<sim>[\d.]+) s in (?P<wall>[\d.]+) s wall \(RTF (?P<rtf>[\d.]+)\), "
-    r"(?P<steps>\d+) steps, (?P<timeouts>\d+) timeouts, \d+ overruns, (?P<rejected>\d+) rejected "
+    r"(?P<steps>\d+) steps, (?P<stale>\d+) stale commands, (?P<overruns>\d+) overruns, (?P<rejected>\d+) rejected "
     r"commands, fallen: (?P<fallen>\w+)"
 )
 
@@ -33,8 +33,8 @@ def test_slave_sim_graph_stands_in_lockstep_and_records(tmp_path):
     assert match["fallen"] == "no"
     assert float(match["sim"]) >= 3.0  # lockstep durations are sim time
     assert int(match["rejected"]) == 0
-    # The sim waited for (almost) every joint command: a timeout is a 50 ms wall stall.
-    assert int(match["timeouts"]) <= 0.02 * int(match["steps"])
+    # Exact lockstep: every step on the joint command stamped with its own time.
+    assert (int(match["stale"]), int(match["overruns"])) == (0, 0)
 
     messages = list(read_topics(bag, ("/slave/ground_truth", "/slave/sensors")))
     truths = [m for _, topic, _, m in messages if topic == "/slave/ground_truth"]
