@@ -8,7 +8,7 @@ seconds and gives the same numbers on every machine::
 
     for each 1 ms step:
         q, v            = world joint state
-        command         = controller.step(t, dt, q, v)       (the node's core call)
+        command         = HapticStage.cycle(t, q, v, wrenches, floors)  (the node's stage)
         operator wrench = operator.wrenches(t, grips/pedals)  (the sim node's call)
         world.step(command, operator wrench)
 
@@ -32,6 +32,7 @@ from tablis_teleop.core.haptics.controller import (
     HapticController,
     HapticControllerConfig,
 )
+from tablis_teleop.core.stages.haptics import HapticStage
 from tablis_teleop.core.types import LIMBS, FloorHeights, LimbWrenches
 
 Vec = NDArray[np.float64]
@@ -83,8 +84,10 @@ def run_scenario(
 ) -> ScenarioLog:
     """Run ``intent`` for ``duration_s`` (default: the intent's) and return the log.
 
-    ``slave_wrenches(t)`` / ``floor_heights(t)`` may return a new sample to
-    push into the controller before the cycle at ``t`` (None: nothing new).
+    ``slave_wrenches(t)`` / ``floor_heights(t)`` may return the sample the
+    link delivered by ``t`` (None: nothing yet); as in the node, a sample
+    with a stamp not seen before is pushed into the controller as arrived at
+    ``t``. A rejected input raises (a scenario has no one to fall back for).
     """
     import time
 
@@ -94,6 +97,7 @@ def run_scenario(
     world_config = world_config or WorldConfig()
     world = TablisWorld(tablis, world_config)
     controller = HapticController(tablis.master, controller_config, joint_thermal(tablis))
+    stage = HapticStage(controller, round(world_config.dt_s * 1e9))
     operator = VirtualOperator(intent, operator_config)
     log = ScenarioLog(joint_names=tablis.joint_names)
     dt = world_config.dt_s
@@ -101,13 +105,16 @@ def run_scenario(
     try:
         for k in range(steps):
             t = world.t_s
-            if slave_wrenches is not None and (sample := slave_wrenches(t)) is not None:
-                controller.set_slave_wrenches(sample)
-            if floor_heights is not None and (floor := floor_heights(t)) is not None:
-                controller.set_floor_heights(floor)
+            sample = slave_wrenches(t) if slave_wrenches is not None else None
+            floor = floor_heights(t) if floor_heights is not None else None
             t0 = time.perf_counter()
-            out = controller.step(t, dt, world.q_rad, world.v_radps)
+            cycle = stage.cycle(round(t * 1e9), world.q_rad, world.v_radps, sample, floor)
             control_s = time.perf_counter() - t0
+            rejections = (cycle.state_rejection, cycle.feedback_rejection, cycle.floor_rejection)
+            for rejection in rejections:
+                if rejection is not None:
+                    raise rejection
+            out = cycle.out
             ee = world.end_effectors()
             human = operator.wrenches(t, ee)
             if k % record_every == 0:

@@ -2,6 +2,7 @@
 
     ./bringup_scripts/teleop bench timing [--graph unilateral] [--duration 5]
         [--scenario walk_forward] [--link PROFILE] [--seed N] [--set NODE.KEY=VALUE ...]
+        [--checkout DIR]
 
 Runs ``teleop run`` as a user would (a subprocess, every node its own
 process) and samples ``/proc`` of its process tree every 0.5 s. Prints:
@@ -13,6 +14,10 @@ process) and samples ``/proc`` of its process tree every 0.5 s. Prints:
   ready" to the end) and CPU milliseconds per sim second; their sum is the
   machine's cost of one second of robot time;
 * the wall time to graph readiness (process start, imports, discovery).
+
+``--checkout DIR`` runs another checkout of this project (a git worktree of
+an older commit, say) with this set-up's environment, for before/after
+numbers from one machine in one sitting.
 
 CPU is utime + stime of all threads (DDS threads included). On a shared
 machine the RTF is the load's as much as the code's; the CPU per sim second
@@ -86,6 +91,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--link", default=None)
     ap.add_argument("--seed", type=int, default=None)
     ap.add_argument("--set", action="append", default=[], metavar="NODE.KEY=VALUE")
+    ap.add_argument("--checkout", type=Path, default=None, help="run this checkout's code")
     args = ap.parse_args(argv)
     cmd = [str(TELEOP), "run", "--graph", args.graph, "--duration", f"{args.duration:g}"]
     for flag, value in (
@@ -98,6 +104,12 @@ def main(argv: list[str] | None = None) -> int:
     for item in args.set:
         cmd += ["--set", item]
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    if args.checkout is not None:
+        root = args.checkout.resolve()
+        if not (root / "src" / "tablis_teleop").is_dir():
+            print(f"timing: --checkout {root}: no src/tablis_teleop there", file=sys.stderr)
+            return 2
+        env["PYTHONPATH"] = os.pathsep.join([str(root / "src"), str(root)])
     started = time.monotonic()
     proc = subprocess.Popen(
         cmd,
