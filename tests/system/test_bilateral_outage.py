@@ -1,11 +1,9 @@
 """Issue 8 "Bad input": the link between master and slave goes down, then comes back.
 
-The bilateral graph on two emulated hosts (one orchestrator per host, as in
-test_bilateral_kill) joined by the ``outage_2s`` link profile. Once the walk
-runs, the test arms the emulator's outage schedule (SIGHUP: the outage is
-counted from then, not from the emulator start, which precedes the nodes'
-start-up by an unknown time). During the outage every frame both ways is
-dropped. From the two bags:
+``bilateral_two_host`` (two emulated hosts, one orchestrator) with the shipped
+``outage_2s`` profile: in a lockstep run the link lives in sim time, so the
+outage is 2 s of the robot's time starting 12 s after sim t = 0, whatever
+the machine's speed; during it no sample crosses either way. From the bag:
 
 * the slave does not fall; while the tracker is in dropout both feet's
   contact intent is LANDED, and by the end of the hold the commanded
@@ -16,27 +14,15 @@ dropped. From the two bags:
   change per 1 kHz control cycle, and fades back in the same way;
 * after the link returns the slave targets resume without a jump.
 
-The outage is in wall seconds of the link emulator. The sims run far below
-real time (RTF ~0.05-0.1), so the shipped 2 s would be ~0.1-0.2 s of the
-slave's sim time; the test stretches it so the slave sees at least 2 s of
-sim time without the master (``OUTAGE_WALL_S``) and prints the sim-time
-length it measured; the assertions do not depend on it. The master side
-runs on unpaced 3 s (wall) into the outage (``pace_timeout_s``), so its
-controller sees the slave's wrenches go stale, and comes back ahead of the
-slave's time line (the controller re-anchors its feedback ages).
 ``-s`` prints the numbers.
 """
 
 from __future__ import annotations
 
-import dataclasses
-import os
-import signal
-
 import numpy as np
 import pytest
-from bilateral_hosts import HOSTS, slave_sim_s, start_host, stop, wait_sim
-from system_helpers import requires_root
+import yaml
+from system_helpers import requires_root, run_teleop
 
 from tablis_teleop.analysis.bags import read_topics
 from tablis_teleop.analysis.metrics import attach_motion, falls_metrics
@@ -44,15 +30,10 @@ from tablis_teleop.analysis.recording import load_recording
 from tablis_teleop.core.kinematics.robot_model import load_robot
 from tablis_teleop.core.network.profiles import Outage, load_profile
 from tablis_teleop.orchestrator.graph import CONFIG_DIR
-from tablis_teleop.orchestrator.netns import EmulatedHosts
 
 pytestmark = [pytest.mark.slow, pytest.mark.netns, requires_root]
 
-OUTAGE_AFTER_ARM_S = 3.0  # wall s from arming to the cut
-# The slave alone runs at RTF ~0.05-0.1 on a loaded 2-core machine (runs: 15 s wall of
-# outage -> 0.8 s of sim-time dropout; 36 s -> 4.0 s), so 36 s wall is 2-4 s of the
-# slave's sim time, at least the issue's 2 s.
-OUTAGE_WALL_S = 36.0
+RUN_S = 17.0  # sim s: the walk from ~6 s, the outage 12-14 s, 3 s after it
 
 # Bounds. The master feeds back the shaped slave foot forces (~30-60 N for both feet
 # while walking, spikes to ~500 N at impacts); the fade is a smoothstep over 0.1 s, at
@@ -75,40 +56,32 @@ def _max_step_per_cycle(t_s: np.ndarray, x: np.ndarray, cycle_s: float) -> float
     return float(np.max(dx / cycles)) if len(dx) else 0.0
 
 
-@pytest.mark.timeout(3000)  # ~6-8 min on an idle machine; lockstep stretches under load
+@pytest.mark.timeout(3000)
 def test_link_outage_slave_holds_feedback_fades_both_resume_smoothly(tmp_path):
     shipped = load_profile(CONFIG_DIR / "netem" / "outage_2s.yaml")
     assert shipped.outages == (Outage(12.0, 2.0),)
-    profile = dataclasses.replace(
-        shipped, outages=(Outage(start_s=OUTAGE_AFTER_ARM_S, duration_s=OUTAGE_WALL_S),)
+    bag = tmp_path / "bag"
+    result = run_teleop(
+        "run",
+        "--graph",
+        "bilateral_two_host",
+        "--link",
+        "outage_2s",
+        "--duration",
+        f"{RUN_S:g}",
+        "--record",
+        str(bag),
+        "--readiness-timeout",
+        "300",
+        timeout_s=2400,
     )
-    slave_bag, master_bag = tmp_path / "slave_bag", tmp_path / "master_bag"
-    with EmulatedHosts("bo1", HOSTS, profile, seed=0) as net:
-        slave = start_host(net, "slave", "--record", str(slave_bag))
-        master = start_host(net, "master", "--record", str(master_bag))
-        try:
-            slave.wait_for("phase sync", 900)
-            wait_sim(slave, slave_sim_s(slave) + 5.0, 900)  # the master walks
-            pid = net.emulator_pid
-            assert pid is not None
-            os.kill(pid, signal.SIGHUP)  # arm: the outage starts OUTAGE_AFTER_ARM_S from now
-            slave.wait_for("operator input lost: holding", 300)
-            slave.wait_for("operator input back: resuming", 900)
-            wait_sim(slave, slave_sim_s(slave) + 4.0, 900)
-            stats = net.link_stats()
-            assert stop(master) == 0, master.text()[-4000:]
-            assert stop(slave) == 0, slave.text()[-4000:]
-        finally:
-            for reader in (slave, master):
-                if reader.proc.poll() is None:
-                    reader.proc.kill()
-                    reader.proc.wait(timeout=30)
-    assert stats["arms"] == 1, stats
-    dropped = {k: v["dropped_outage"] for k, v in stats["directions"].items()}
-    assert all(n > 0 for n in dropped.values()), stats  # both directions were cut
-
-    print(f"\nlink: outage {OUTAGE_WALL_S:.0f} s wall, frames dropped by it {dropped}")
-    check_bags(slave_bag, master_bag)
+    output = result.stdout + result.stderr
+    assert result.returncode == 0, output[-4000:]
+    run = yaml.safe_load((bag / "run.yaml").read_text())
+    assert run["link"]["time"] == "sim", run["link"]
+    assert "operator input lost: holding" in output, output[-4000:]
+    assert "operator input back: resuming" in output, output[-4000:]
+    check_bags(bag, bag)
 
 
 def _interior_runs(flags: np.ndarray) -> list[tuple[int, int]]:
