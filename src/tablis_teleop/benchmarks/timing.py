@@ -13,7 +13,11 @@ process) and samples ``/proc`` of its process tree every 0.5 s. Prints:
 * per process (node name): CPU seconds during the run phase (from "graph
   ready" to the end) and CPU milliseconds per sim second; their sum is the
   machine's cost of one second of robot time;
-* the wall time to graph readiness (process start, imports, discovery).
+* the wall time to graph readiness (process start, imports, discovery);
+* with ``--record BAG`` and a link profile: the link delay asked (the
+  profile's one-way delay each way) against what the loops saw in sim time:
+  the tracker's ``master_sample_age_s`` and the master's ``feedback_age_s``
+  (medians).
 
 ``--checkout DIR`` runs another checkout of this project (a git worktree of
 an older commit, say) with this set-up's environment, for before/after
@@ -92,6 +96,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=None)
     ap.add_argument("--set", action="append", default=[], metavar="NODE.KEY=VALUE")
     ap.add_argument("--checkout", type=Path, default=None, help="run this checkout's code")
+    ap.add_argument(
+        "--record",
+        type=Path,
+        default=None,
+        metavar="BAG",
+        help="record the run (then also print the link delay seen in sim time)",
+    )
     args = ap.parse_args(argv)
     cmd = [str(TELEOP), "run", "--graph", args.graph, "--duration", f"{args.duration:g}"]
     for flag, value in (
@@ -103,6 +114,8 @@ def main(argv: list[str] | None = None) -> int:
             cmd += [flag, str(value)]
     for item in args.set:
         cmd += ["--set", item]
+    if args.record is not None:
+        cmd += ["--record", str(args.record)]
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     if args.checkout is not None:
         root = args.checkout.resolve()
@@ -160,7 +173,45 @@ def main(argv: list[str] | None = None) -> int:
     for run_s, name in rows:
         print(f"{name:28s} {run_s:12.2f} {1000.0 * run_s / sim_s:15.0f}")
     print(f"{'total':28s} {total:12.2f} {1000.0 * total / sim_s:15.0f}")
+    if args.record is not None:
+        _print_link_delay(args.record)
     return 0
+
+
+def _print_link_delay(bag: Path) -> None:
+    """Asked (profile) vs achieved (sim-time ages in the bag) link delay."""
+    import numpy as np
+    import yaml
+
+    from tablis_teleop.analysis.bags import read_topics
+
+    link = (yaml.safe_load((bag / "run.yaml").read_text()) or {}).get("link") or {}
+    profile = link.get("parameters") or {}
+    if not profile:
+        print("link: none in this graph")
+        return
+    delay = profile.get("delay_ms", {})
+    tracker, feedback = [], []
+    for _h, topic, _t, msg in read_topics(bag, ("/operator/status", "/master/haptic_state")):
+        if topic == "/master/haptic_state":
+            feedback.append(msg.feedback_age_s)
+            continue
+        for status in msg.status:
+            for kv in status.values:
+                if kv.key == "master_sample_age_s":
+                    tracker.append(float(kv.value))
+
+    def median_ms(values: list[float]) -> str:
+        finite = np.asarray(values, dtype=float)
+        finite = finite[np.isfinite(finite)]
+        return f"{1000.0 * np.median(finite):.1f} ms" if finite.size else "-"
+
+    print(
+        f"link {profile.get('name')} (time {link.get('time', '?')}): asked one way "
+        f"{delay.get('forward', 0):g} ms forward / {delay.get('reverse', 0):g} ms reverse; "
+        f"sim-time median: tracker master_sample_age_s {median_ms(tracker)}, "
+        f"master feedback_age_s {median_ms(feedback)}"
+    )
 
 
 if __name__ == "__main__":
