@@ -120,8 +120,17 @@ def test_a_node_with_clients_is_refused_and_gets_the_stock_executor(ros, monkeyp
     assert isinstance(make_executor(node), SingleThreadedExecutor)
     plain = Node("plain", context=ros.context)
     assert isinstance(make_executor(plain), LeanExecutor)
+    awaiting = Node("awaiting", context=ros.context)
+
+    async def answer(request, response):
+        return response
+
+    awaiting.create_service(SetParameters, "/awaiting/set", answer)
+    with pytest.raises(UnsupportedNode, match="coroutine"):
+        LeanExecutor().add_node(awaiting)
+    assert isinstance(make_executor(awaiting), SingleThreadedExecutor)
     monkeypatch.setenv("TABLIS_EXECUTOR", "stock")
     other = Node("other", context=ros.context)
     assert isinstance(make_executor(other), SingleThreadedExecutor)
-    for n in (node, plain, other):
+    for n in (node, plain, other, awaiting):
         n.destroy_node()

@@ -15,10 +15,12 @@ processes that plumbing, not the control, set the real-time factor.
 * services (the parameter services, so ``ros2 param set`` and the mode
   switch's remote parameters work as with the stock executor).
 
-What it does not serve, by design: service clients, guard conditions and
-waitables (the QoS event handlers rclpy adds to every publisher and
-subscription; their only default action is a log line on incompatible QoS).
-A node with clients or extra waitables is refused at :meth:`add_node`, so
+What it does not serve, by design: service clients, coroutine callbacks
+(they need rclpy's tasks and futures), guard conditions and waitables (the
+QoS event handlers rclpy adds to every publisher and subscription; their
+only default action is a log line on incompatible QoS). A node with
+clients, an ``async`` callback or extra waitables is refused at
+:meth:`add_node`, so
 :func:`~tablis_teleop.nodes.base.run_node` falls back to the stock executor
 for it. Callbacks run in one thread, as with SingleThreadedExecutor, and an
 exception raised in one propagates out of :meth:`spin` unchanged.
@@ -29,6 +31,8 @@ the stock executor does.
 """
 
 from __future__ import annotations
+
+import inspect
 
 from rclpy.event_handler import EventHandler
 from rclpy.executors import ExternalShutdownException
@@ -60,6 +64,9 @@ class LeanExecutor:
         extra = [w for w in node.waitables if not isinstance(w, EventHandler)]
         if extra:
             raise UnsupportedNode(f"{node.get_name()}: has waitables {extra!r}")
+        entities = [*node.subscriptions, *node.timers, *node.services]
+        if any(inspect.iscoroutinefunction(e.callback) for e in entities):
+            raise UnsupportedNode(f"{node.get_name()}: has coroutine callbacks")
         self._node = node
         self._sigint = SignalHandlerGuardCondition(node.context)
 
