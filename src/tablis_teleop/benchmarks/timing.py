@@ -117,12 +117,14 @@ def main(argv: list[str] | None = None) -> int:
     if args.record is not None:
         cmd += ["--record", str(args.record)]
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    cwd = None
     if args.checkout is not None:
         root = args.checkout.resolve()
         if not (root / "src" / "tablis_teleop").is_dir():
             print(f"timing: --checkout {root}: no src/tablis_teleop there", file=sys.stderr)
             return 2
         env["PYTHONPATH"] = os.pathsep.join([str(root / "src"), str(root)])
+        cwd = root  # ``python -m`` puts the working directory first on sys.path
     started = time.monotonic()
     proc = subprocess.Popen(
         cmd,
@@ -131,6 +133,7 @@ def main(argv: list[str] | None = None) -> int:
         text=True,
         env=env,
         stdin=subprocess.DEVNULL,
+        cwd=cwd,
         bufsize=1,
     )
     lines: list[str] = []
