@@ -66,7 +66,7 @@ from tablis_teleop.benchmarks.unknown_step import (
 
 pytestmark = [pytest.mark.slow]
 
-FLAT_FLOOR_M = 0.005  # the detector's flat-floor latch (runs: within 3 mm of 0)
+FLAT_FLOOR_M = 0.002  # the detector's flat-floor latch (exact lockstep run: 1.01 mm)
 
 
 def run_step(bag, *extra_sets: str) -> tuple[Recording, str]:
@@ -89,10 +89,11 @@ def assert_traversed(rec: Recording) -> dict[str, float]:
     # The detector latched the step's height under the left foot.
     assert abs(n["detected_m"] - STEP_HEIGHT_M) < 0.01, n
     # The left sole alone carried the robot on the step for a whole right swing, flat on
-    # it (FK), its heel at most 4 cm over the front edge: >= 80 % of the 0.21 m sole on it.
+    # it (FK), its heel at most 2 cm over the front edge: >= 90 % of the 0.21 m sole on it
+    # (exact lockstep run: the heel 0.12 m past the edge, the whole sole on the step).
     assert n["left_single_support_s"] > 1.0, n
     assert abs(n["slave_left_z_on_step_m"] - STEP_HEIGHT_M) < 0.01, n
-    assert n["slave_left_x_on_step_m"] - SOLE_BACK_M > EDGE_X_M - 0.04, n
+    assert n["slave_left_x_on_step_m"] - SOLE_BACK_M > EDGE_X_M - 0.02, n
     # The right foot then landed (> 100 N) with its heel past the step's front edge.
     assert n["slave_right_landed"] == 1.0, n
     assert n["slave_right_x_landed_m"] - SOLE_BACK_M > EDGE_X_M, n
