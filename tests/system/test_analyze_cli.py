@@ -2,8 +2,10 @@
 
 Round trip: the bag opens with rosbags and with the mcap reader; the report
 renders in headless Chromium with every embedded figure a real image;
-metrics.json validates; a cut bag, a bag without the needed topics and a
-missing path are handled without a traceback.
+metrics.json validates; a cut bag is analysed with a warning; a missing
+path, a file that is not MCAP, a metadata.yaml that does not parse and a
+recording with no readable message are refused in one line (exit 2),
+writing nothing.
 """
 
 import base64
@@ -123,3 +125,36 @@ def test_no_bag_is_a_one_line_error(tmp_path, make):
     assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
     assert proc.stderr.startswith(f"teleop analyze: {path}: no")  # "no such", "no rosbag2", "not a"
     assert not (path / "analysis").exists()
+
+
+def _refused(path, expected: str) -> None:
+    proc = run_teleop("analyze", str(path), timeout_s=60)
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+    assert expected in proc.stderr, proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert not (path / "analysis").exists()
+
+
+def test_a_file_that_is_not_mcap_is_refused(tmp_path):
+    (tmp_path / "x.mcap").write_text("garbage")
+    _refused(tmp_path, f"{tmp_path / 'x.mcap'}: not an MCAP file: bad magic")
+
+
+def test_a_metadata_yaml_that_does_not_parse_is_refused(bag, tmp_path):
+    broken = tmp_path / "broken"
+    shutil.copytree(bag, broken, ignore=shutil.ignore_patterns("analysis"))
+    (broken / "local" / "metadata.yaml").write_text("rosbag2_bagfile_information: [unclosed\n")
+    _refused(broken, "metadata.yaml does not parse")
+
+
+def test_a_recording_without_messages_is_refused(tmp_path):
+    from rosbags.rosbag2 import StoragePlugin, Writer
+
+    store = project_typestore()
+    empty = tmp_path / "empty"
+    with Writer(empty, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        writer.add_connection(
+            "/slave/sensors", "tablis_interfaces/msg/SlaveSensors", typestore=store
+        )
+    _refused(empty, "nothing to analyse: no readable message")

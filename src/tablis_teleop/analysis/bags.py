@@ -13,6 +13,7 @@ from pathlib import Path
 from struct import error as struct_error
 from typing import Any
 
+import yaml
 from rosbags.highlevel import AnyReader, AnyReaderError
 
 from tablis_teleop.core.errors import TeleopError
@@ -35,13 +36,37 @@ def host_bags(path: Path) -> dict[str, Path]:
     if not path.is_dir():
         raise BagError(f"{path}: not a directory (give the bag or run directory)")
     if _is_bag(path):
-        return {path.name: path}
-    bags = {p.name: p for p in sorted(path.iterdir()) if p.is_dir() and _is_bag(p)}
+        bags = {path.name: path}
+    else:
+        bags = {p.name: p for p in sorted(path.iterdir()) if p.is_dir() and _is_bag(p)}
     if not bags:
         raise BagError(
             f"{path}: no rosbag2 bag (metadata.yaml or *.mcap) in it or its sub-directories"
         )
+    for bag in bags.values():
+        _check_files(bag)
     return bags
+
+
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+
+
+def _check_files(bag: Path) -> None:
+    """Refuse what is not a recording at all (a truncated real MCAP passes: read what is whole)."""
+    for mcap_file in sorted(bag.glob("*.mcap")):
+        with mcap_file.open("rb") as f:
+            head = f.read(len(MCAP_MAGIC))
+        if head != MCAP_MAGIC:
+            raise BagError(f"{mcap_file}: not an MCAP file: bad magic")
+    metadata = bag / "metadata.yaml"
+    if metadata.is_file():
+        try:
+            document = yaml.safe_load(metadata.read_text())
+        except (yaml.YAMLError, UnicodeDecodeError) as exc:
+            reason = str(exc).splitlines()[0]
+            raise BagError(f"{metadata}: metadata.yaml does not parse: {reason}") from None
+        if not isinstance(document, dict):
+            raise BagError(f"{metadata}: metadata.yaml does not parse: not a mapping")
 
 
 def _is_bag(path: Path) -> bool:

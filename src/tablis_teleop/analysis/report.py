@@ -19,6 +19,7 @@ from typing import Any
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
+from tablis_teleop.analysis.bags import BagError
 from tablis_teleop.analysis.figures import FIGURES, FigureResult, make_figures
 from tablis_teleop.analysis.metrics import (
     THESIS,
@@ -150,10 +151,22 @@ def analyze(bag: Path, out_dir: Path | None = None, console: Console | None = No
     total = expected_messages(bag)  # raises BagError first, before any output is made
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
                TimeElapsedColumn())  # fmt: skip
-    with Progress(*columns, console=console, transient=False) as progress:
+    read = [0]
+
+    def on_message() -> None:
+        read[0] += 1
+        progress.advance(task)
+
+    # Transient: a refusal below stays the one line the CLI prints.
+    with Progress(*columns, console=console, transient=True) as progress:
         task = progress.add_task("reading bag", total=total or None)
-        rec = load_recording(bag, on_message=lambda: progress.advance(task))
+        rec = load_recording(bag, on_message=on_message)
         progress.update(task, total=progress.tasks[task].completed)
+        # A cut recording is analysed for what is whole (the report says where it was cut),
+        # even when that is nothing; a whole one without a readable message is refused.
+        truncated = any("incomplete bag" in w for w in rec.warnings)
+        if read[0] == 0 and not truncated:
+            raise BagError(f"{bag}: nothing to analyse: no readable message")
         if rec.has("/slave/sensors", 4) and rec.has("/slave/ground_truth", 4):
             fk = progress.add_task("slave forward kinematics", total=1)
             _attach_robot(rec, robot_loader)
