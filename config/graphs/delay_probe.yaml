@@ -23,6 +23,6 @@ nodes:
     executable: tablis_teleop.nodes.delay_prober
     host: master
     params_files: [config/params/delay_prober.yaml]
-    params: {role: boundary, segments: [master, slave]}
+    params: {role: boundary, segments: [master, slave], link_segments: [slave]}
     restart: {policy: on-failure, max_restarts: 3, backoff_s: 0.5}
     outputs: [/delay/statistics]

@@ -67,7 +67,7 @@ from tablis_teleop.conversions import append_stage, time_from_ns
 from tablis_teleop.core.config import param
 from tablis_teleop.core.errors import ConfigError, InputRejected
 from tablis_teleop.core.types import LimbWrench
-from tablis_teleop.nodes.base import STREAM_QOS, RejectionCounter, run_node, wall_ns
+from tablis_teleop.nodes.base import STREAM_QOS, RejectionCounter, pace_report, run_node, wall_ns
 from tablis_teleop.nodes.lockstep import LINK_QOS, LOCKSTEP_QOS, LockstepConfig, WaitGuard
 from tablis_teleop.nodes.messaging import publisher, subscribe
 from tablis_teleop.nodes.params import declare_params
@@ -186,6 +186,8 @@ class HumanoidSimNode(Node):
         try:
             # stdout, not the logger: at SIGINT the context (and /rosout) is already gone.
             print(f"[INFO] summary: {self.status()}", flush=True)
+            if self.config.mode == "realtime":
+                print(pace_report(self.get_name(), self.steps, self.overruns), flush=True)
         finally:
             self.world.close()
             super().destroy_node()

@@ -8,6 +8,7 @@ copied; nothing here validates beyond shape (validation is the cores' job via
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Iterable
 from typing import Any
 
@@ -270,18 +271,15 @@ def _floor_from_msg(m: tm.FloorHeights) -> ct.FloorHeights:
     )  # fmt: skip
 
 
+_PROBE_FIELDS = tuple(f.name for f in dataclasses.fields(ct.DelayProbe))
+
+
 def _probe_to_msg(d: ct.DelayProbe) -> tm.DelayProbe:
-    return tm.DelayProbe(
-        seq=d.seq, segment=d.segment, sent_wall_ns=int(d.sent_wall_ns),
-        reflected_wall_ns=int(d.reflected_wall_ns), returned_wall_ns=int(d.returned_wall_ns),
-        reflected_by=d.reflected_by,
-    )  # fmt: skip
+    return tm.DelayProbe(**{name: getattr(d, name) for name in _PROBE_FIELDS})
 
 
 def _probe_from_msg(m: tm.DelayProbe) -> ct.DelayProbe:
-    return ct.DelayProbe(
-        m.seq, m.segment, m.sent_wall_ns, m.reflected_wall_ns, m.returned_wall_ns, m.reflected_by
-    )
+    return ct.DelayProbe(**{name: getattr(m, name) for name in _PROBE_FIELDS})
 
 
 _STAT_FIELDS = ("window_s", "sent", "received", "lost", "loss_ratio", "mean_s", "p50_s", "p99_s",
@@ -289,7 +287,7 @@ _STAT_FIELDS = ("window_s", "sent", "received", "lost", "loss_ratio", "mean_s", 
 
 
 def _stats_to_msg(d: ct.DelayStatistics) -> tm.DelayStatistics:
-    msg = tm.DelayStatistics(header=header(d.stamp_ns), segment=d.segment)
+    msg = tm.DelayStatistics(header=header(d.stamp_ns), segment=d.segment, clock=d.clock)
     for name in _STAT_FIELDS:
         value = getattr(d, name)
         setattr(msg, name, float(value) if isinstance(getattr(msg, name), float) else int(value))
@@ -298,7 +296,9 @@ def _stats_to_msg(d: ct.DelayStatistics) -> tm.DelayStatistics:
 
 def _stats_from_msg(m: tm.DelayStatistics) -> ct.DelayStatistics:
     values = {name: getattr(m, name) for name in _STAT_FIELDS}
-    return ct.DelayStatistics(stamp_ns=ns_from_time(m.header.stamp), segment=m.segment, **values)
+    return ct.DelayStatistics(
+        stamp_ns=ns_from_time(m.header.stamp), segment=m.segment, clock=m.clock or "wall", **values
+    )
 
 
 # --- haptic state ---------------------------------------------------------------

@@ -14,7 +14,7 @@ from tablis_teleop.core.errors import ConfigError
 from tablis_teleop.core.kinematics.robot_model import load_robot
 from tablis_teleop.core.types import LIMBS, Pose
 from tablis_teleop.core.types import WholeBodyCommand as CommandData
-from tablis_teleop.nodes.base import STREAM_QOS
+from tablis_teleop.nodes.base import STREAM_QOS, pace_report
 from tablis_teleop.nodes.lockstep import LOCKSTEP_QOS
 
 MS = 1_000_000
@@ -167,6 +167,20 @@ def test_realtime_mode_steps_on_its_own(ros):
     assert ros.spin_until(lambda: len(io["sensors"]) >= 2, timeout_s=10.0)
     stamp = stamps(io["sensors"])
     assert stamp == sorted(stamp)
+
+
+def test_a_realtime_run_says_at_the_end_whether_it_kept_its_pace(ros, capsys):
+    node, _io = setup(ros, mode="realtime")
+    assert ros.spin_until(lambda: node.steps >= 20, timeout_s=30.0)
+    node.overruns = 0
+    ros.executor.remove_node(node)
+    ros._nodes.remove(node)
+    node.destroy_node()
+    assert f"humanoid_sim: kept real time: 0 of {node.steps} steps late" in capsys.readouterr().out
+    assert pace_report("tablis_sim", 1000, 123) == (
+        "[WARN] tablis_sim: could not keep real time: 12.3 % of steps late (123 of 1000)"
+    )
+    assert "0 of 0 steps" in pace_report("x", 0, 0)  # no division by zero
 
 
 def test_a_bad_scene_fails_at_start(ros):

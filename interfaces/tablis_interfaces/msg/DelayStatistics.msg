@@ -1,6 +1,7 @@
 # Round-trip delay statistics of one segment over the last window.
 std_msgs/Header header
 string segment                     # "master" or "slave"
+string clock                       # "wall" or "sim": the time the round trips are measured in
 float64 window_s                   # length of the window these numbers cover (s)
 uint32 sent                        # probes sent in the window
 uint32 received                    # probes that came back in the window

@@ -95,7 +95,7 @@ from tablis_teleop.conversions import header, ns_from_time, time_from_ns
 from tablis_teleop.core.config import param
 from tablis_teleop.core.errors import InputRejected
 from tablis_teleop.core.lockstep import Cycle, Exact, Inbox, Latest
-from tablis_teleop.nodes.base import STREAM_QOS, RejectionCounter, run_node
+from tablis_teleop.nodes.base import STREAM_QOS, RejectionCounter, pace_report, run_node
 from tablis_teleop.nodes.lockstep import LOCKSTEP_QOS, LockstepConfig, LockstepPump, WaitGuard
 from tablis_teleop.nodes.messaging import publisher, subscribe
 from tablis_teleop.nodes.params import declare_params
@@ -451,9 +451,15 @@ class TablisSimNode(Node):
             self._steps_due_from = time.monotonic() - self.world.steps * self.dt_s
 
     def destroy_node(self) -> None:
-        """Close PyBullet with the node."""
-        self.world.close()
-        super().destroy_node()
+        """Say whether a realtime run kept its pace; close PyBullet with the node."""
+        try:
+            if not self.lockstep:
+                print(
+                    pace_report(self.get_name(), self.world.steps, self.deadline_misses), flush=True
+                )
+        finally:
+            self.world.close()
+            super().destroy_node()
 
 
 def main(args: list[str] | None = None) -> int:

@@ -92,10 +92,14 @@ def command_vs_target(rec: Recording, path: Path) -> None:
 
 def delay_over_time(rec: Recording, path: Path) -> None:
     """Round trip of each delay-prober segment over time (Fig 5.4-5.6)."""
-    if not any(len(s.t_s) for s in rec.delay.values()):
+    clock = "sim" if rec.delay_sim else "wall"
+    samples = rec.delay_sim or rec.delay
+    if not any(len(s.t_s) for s in samples.values()):
         raise FigureSkipped("no completed /delay/completed probes in the bag")
     link = (rec.run_config or {}).get("link") or "none (loopback)"
-    plot_delay_over_time({str(link): rec.delay}, path)
+    if isinstance(link, dict):
+        link = link.get("profile") or "none (loopback)"
+    plot_delay_over_time({str(link): samples}, path, clock)
 
 
 def _actual_or_skip(rec: Recording):

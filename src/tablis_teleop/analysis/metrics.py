@@ -390,11 +390,19 @@ def deadline_metrics(rec: Recording) -> dict[str, Any]:
 
 
 def delay_metrics(rec: Recording) -> dict[str, Any]:
-    """Delay-prober round trips per segment (count, mean/p50/p99/max ms, loss ratio)."""
-    if not rec.delay:
+    """Delay-prober round trips per segment (count, mean/p50/p99/max ms, loss ratio).
+
+    ``segments`` are in the time the control loops felt: sim time when the run's
+    link was in sim time (then ``wall_segments`` has the real DDS crossing beside
+    it), else wall time.
+    """
+    if not rec.delay and not rec.delay_sim:
         return skipped("no /delay/completed or /delay/statistics in the bag")
-    return {"available": True,
-            "segments": {seg: s.summary() for seg, s in rec.delay.items()}}  # fmt: skip
+    wall = {seg: s.summary() for seg, s in rec.delay.items()}
+    if not rec.delay_sim:
+        return {"available": True, "time": "wall", "segments": wall}
+    sim = {seg: s.summary() for seg, s in rec.delay_sim.items()}
+    return {"available": True, "time": "sim", "segments": sim, "wall_segments": wall}
 
 
 def recording_metrics(rec: Recording) -> dict[str, Any]:

@@ -169,11 +169,12 @@ class Recording:
     hosts: list[str]
     series: dict[str, dict[str, Any]]  # topic -> column -> array (rows in log order); "t_s"
     traces: dict[str, list[list[Any]]]  # topic -> StageStamp lists of its messages
-    delay: dict[str, DelaySamples]
+    delay: dict[str, DelaySamples]  # round trips in wall time
     run_config: dict[str, Any] | None
     recording_stats: dict[str, dict[str, Any]]  # host -> recording_stats.json
     link_stats: dict[str, Any] | None
     warnings: list[str] = field(default_factory=list)
+    delay_sim: dict[str, DelaySamples] = field(default_factory=dict)  # link in sim time only
     t0_s: float = 0.0  # header stamp subtracted from every "t_s" column
     motion: SlaveMotion | None = None  # FK of the slave (see attach_motion)
     motion_reason: str = "no slave sensors and ground truth in the bag"
@@ -281,7 +282,8 @@ def load_recording(path: Path, on_message: Callable[[], None] | None = None) -> 
     link = path / "link_stats.json" if path.is_dir() else None
     return Recording(
         path=path, hosts=list(bags), series=series, traces=traces,
-        delay=delay_samples(delay_msgs), run_config=run_config,
+        delay=delay_samples(delay_msgs), delay_sim=delay_samples(delay_msgs, "sim"),
+        run_config=run_config,
         recording_stats={h: s for h, b in bags.items()
                          if (s := _read_json(b / "recording_stats.json")) is not None},
         link_stats=_read_json(link) if link is not None else None,

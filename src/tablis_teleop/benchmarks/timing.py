@@ -187,6 +187,7 @@ def _print_link_delay(bag: Path) -> None:
     import yaml
 
     from tablis_teleop.analysis.bags import read_topics
+    from tablis_teleop.analysis.delay import DELAY_TOPICS, delay_samples
 
     link = (yaml.safe_load((bag / "run.yaml").read_text()) or {}).get("link") or {}
     profile = link.get("parameters") or {}
@@ -194,8 +195,12 @@ def _print_link_delay(bag: Path) -> None:
         print("link: none in this graph")
         return
     delay = profile.get("delay_ms", {})
-    tracker, feedback = [], []
-    for _h, topic, _t, msg in read_topics(bag, ("/operator/status", "/master/haptic_state")):
+    tracker, feedback, probes = [], [], []
+    topics = ("/operator/status", "/master/haptic_state", *DELAY_TOPICS)
+    for _h, topic, _t, msg in read_topics(bag, topics):
+        if topic in DELAY_TOPICS:
+            probes.append((topic, msg))
+            continue
         if topic == "/master/haptic_state":
             feedback.append(msg.feedback_age_s)
             continue
@@ -215,6 +220,14 @@ def _print_link_delay(bag: Path) -> None:
         f"sim-time median: tracker master_sample_age_s {median_ms(tracker)}, "
         f"master feedback_age_s {median_ms(feedback)}"
     )
+    for clock in ("sim", "wall"):
+        for segment, samples in delay_samples(probes, clock).items():
+            got = samples.summary()
+            print(
+                f"delay prober {segment} segment, {clock} time: round trip median "
+                f"{got['p50_ms']:.1f} ms, p99 {got['p99_ms']:.1f} ms, max {got['max_ms']:.1f} ms "
+                f"({got['count']} probes, loss {100 * got['loss']:.1f} %)"
+            )
 
 
 if __name__ == "__main__":

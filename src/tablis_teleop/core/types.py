@@ -222,6 +222,11 @@ class DelayProbe:
     reflected_wall_ns: int = 0
     returned_wall_ns: int = 0
     reflected_by: str = ""
+    sim_time: bool = False  # the *_sim_ns fields are set (link in sim time)
+    sent_sim_ns: int = 0
+    due_sim_ns: int = 0  # -1: lost on the way out
+    reflected_sim_ns: int = 0  # -1: lost on the way out
+    returned_sim_ns: int = 0  # -1: lost on the way back
 
 
 @dataclass(frozen=True)
@@ -240,6 +245,7 @@ class DelayStatistics:
     p99_s: float
     max_s: float
     min_s: float
+    clock: str = "wall"  # the time the round trips are measured in: wall or sim
 
 
 @dataclass(frozen=True, eq=False)

@@ -52,6 +52,21 @@ def wall_ns() -> int:
     return time.time_ns()
 
 
+def pace_report(node_name: str, steps: int, late: int) -> str:
+    """End-of-run line of a realtime sim: whether it kept real time, with the share of late steps.
+
+    ``late`` counts the steps taken after their wall-clock deadline (a realtime
+    loop that cannot keep its pace runs them late or in a burst to catch up).
+    """
+    share = 100.0 * late / steps if steps else 0.0
+    if late == 0:
+        return f"[INFO] {node_name}: kept real time: 0 of {steps} steps late"
+    return (
+        f"[WARN] {node_name}: could not keep real time: {share:.1f} % of steps late "
+        f"({late} of {steps})"
+    )
+
+
 def clamped_dt_s(stamp_ns: int, last_stamp_ns: int | None, period_s: float,
                  max_periods: float = 5.0) -> float:  # fmt: skip
     """Cycle length from consecutive input stamps, within [0.5, max_periods] periods.

@@ -117,7 +117,7 @@ class SlaveStabilizerNode(Node):
         subscribe(self, WholeBodyCommand, WHOLE_BODY_TOPIC, self._on_command, qos)
         if c.use_floor_heights:
             subscribe(self, FloorHeights, FLOOR_TOPIC, self._on_floor, qos)
-        self.reflector = ProbeReflector(self, "slave")
+        self.reflector = ProbeReflector(self, "slave", period_ns)
         # The heap built so far (models, IK buffers) never changes: keep it out of the
         # collector's way so a collection does not land in a control cycle.
         gc.collect()

@@ -161,7 +161,7 @@ class TablisControllerNode(Node):
         subscribe(self, LimbWrenches, WRENCHES_TOPIC, self._on_wrenches, remote)
         subscribe(self, FloorHeights, FLOOR_TOPIC, self._on_floor, remote)
         subscribe(self, TeleopMode, MODE_TOPIC, self._on_mode, MODE_QOS)
-        self.reflector = ProbeReflector(self, "master")
+        self.reflector = ProbeReflector(self, "master", self.period_ns)
         self.get_logger().info(
             f"TABLIS {self.tablis.description.name}: {len(self.joint_names)} joints, "
             f"URDF {self.tablis.urdf_path.name}"

@@ -14,8 +14,11 @@ def _write(path, n):
     rec = BagRecorder(path, STORE)
     assert rec.add_topic("/delay/completed", "tablis_interfaces/msg/DelayProbe")
     for i in range(n):
-        msg = PROBE(seq=i, segment="slave", sent_wall_ns=i, reflected_wall_ns=i + 1,
-                    returned_wall_ns=i + 2, reflected_by="x" * 200)  # fmt: skip
+        msg = PROBE(
+            seq=i, segment="slave", sent_wall_ns=i, reflected_wall_ns=i + 1,
+            returned_wall_ns=i + 2, reflected_by="x" * 200, sim_time=True, sent_sim_ns=i,
+            due_sim_ns=i + 1, reflected_sim_ns=i + 1, returned_sim_ns=i + 2,
+        )  # fmt: skip
         rec.write("/delay/completed", 1_000_000 + i, STORE.serialize_cdr(msg, PROBE.__msgtype__))
     return rec
 

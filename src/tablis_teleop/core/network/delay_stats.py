@@ -54,6 +54,10 @@ class DelayWindow:
         self._sent += 1
         self.total_sent += 1
 
+    def is_pending(self, seq: int) -> bool:
+        """Whether probe ``seq`` was sent and is neither back nor expired yet."""
+        return seq in self._pending
+
     def on_returned(self, seq: int, t_s: float) -> float | None:
         """Match probe ``seq`` back at ``t_s``; return its round trip (s), None if unknown/late."""
         sent_s = self._pending.pop(seq, None)
