@@ -3,14 +3,15 @@
 # both directions is dropped (also those in flight), then it is back as
 # nominal. Not a thesis measurement; the thesis asks that the slave hold a
 # safe posture and the master's force feedback fade when the link fails.
-# Time base: outage times are seconds of the link emulator's clock (wall
-# time), counted from the emulator start, or from the last `arm` (stdin
-# command or SIGHUP, see src/tablis_teleop/orchestrator/link_emulator.py)
-# when the caller arms the schedule once its nodes are ready.
+# Time base: the link's clock. In a lockstep graph (link in sim time) that is
+# the run's sim time from t = 0; in a wall-time run (--only-host, realtime
+# graphs) seconds of the link emulator's clock from its start, or from the
+# last `arm` (stdin command or SIGHUP, see
+# src/tablis_teleop/orchestrator/link_emulator.py).
 # tc netem cannot schedule an outage: tc_netem.py refuses this profile.
 # Schema: src/tablis_teleop/core/network/profiles.py (LinkProfile, Outage).
 name: outage_2s
-description: "nominal + one 2 s link outage (both directions) 12 s after start/arm"
+description: "nominal + one 2 s link outage (both directions) 12 s after the start of link time"
 delay_ms:
   forward: 1.0
   reverse: 1.0

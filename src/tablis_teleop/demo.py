@@ -39,12 +39,17 @@ BILATERAL_GRAPHS = ("bilateral_two_host", "bilateral_local")
 BILATERAL_DURATION_S = 20.0  # sim s: countdown + blend, then ~3 steps of the walking operator
 
 
+WALK_START_S = 9.0  # sim s: the virtual operator's first step in the bilateral demo
+
+
 def seed_with_stall(profile_name: str, begin_s: float, end_s: float, min_ms: float = 100.0) -> int:
     """Smallest link seed whose profile schedules a stall >= ``min_ms`` in [begin_s, end_s).
 
     Interference stalls are rare (thesis: sporadic), so a short run sees one
-    only if the seeded schedule puts it there; times are seconds since the
-    link emulator started. Seed 0 when the profile has no stalls.
+    only if the seeded schedule puts it there. Times are the link's: sim
+    seconds of the run for a link in sim time (the bilateral graphs), wall
+    seconds since the emulator started for a realtime graph. Seed 0 when the
+    profile has no stalls.
     """
     profile = load_profile(CONFIG_DIR / "netem" / f"{profile_name}.yaml")
     if not profile.spikes.active:
@@ -98,7 +103,10 @@ def _bilateral_part(graph: str, link: str, duration_s: float, scenario: str | No
     print(f"\n=== {graph}, {where}, operator {scenario or 'walk_forward'}, "
           f"{duration_s:g} s of sim time (lockstep per host) ===")  # fmt: skip
     bag = out_dir / f"bag-{graph}"
-    seed = seed_with_stall(link, 10.0, 10.0 + duration_s) if graph == "bilateral_two_host" else 0
+    # The link is in sim time: put a stall inside the walk (the operator walks from 9 s).
+    seed = 0
+    if graph == "bilateral_two_host":
+        seed = seed_with_stall(link, WALK_START_S, max(WALK_START_S, duration_s - 1.0))
     options = RunOptions(graph=graph, link=link if graph == "bilateral_two_host" else None,
                          duration_s=duration_s, record=bag, sets=sets,
                          run_dir=out_dir / f"run-{graph}", seed=seed,

@@ -9,6 +9,7 @@ import pytest
 import rclpy
 from rcl_interfaces.srv import SetParameters
 from rclpy.context import Context
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -73,6 +74,49 @@ def test_subscriptions_plain_and_raw_timers_and_publishing(ros, echo):
     assert [m.data for m in out] == [1000, 1001, 1002, 1003, 1004]
     assert [deserialize_message(b, Int32).data for b in node.raw] == [0, 1, 2, 3, 4]
     assert _spin_both(ros, lean, lambda: node.ticks >= 3)
+
+
+def test_a_batching_executor_drains_every_queued_message_in_one_wake_up(ros):
+    node = _Echo(context=ros.context)
+    lean = LeanExecutor(batch_period_s=0.01)
+    lean.add_node(node)
+    try:
+        pub = ros.publisher(Int32, "/in")
+        assert _spin_both(ros, lean, lambda: pub.get_subscription_count() == 2)
+        for k in range(8):
+            pub.publish(Int32(data=k))
+        time.sleep(0.3)  # all eight queued in the node's readers (depth 20)
+        lean.spin_once(100_000_000)
+        assert [deserialize_message(b, Int32).data for b in node.raw] == list(range(8))
+    finally:
+        lean.shutdown()
+        node.destroy_node()
+    unbatched = LeanExecutor()
+    assert unbatched.batch_period_s == 0.0
+    with pytest.raises(ValueError, match="batch_period_s"):
+        LeanExecutor(batch_period_s=-1.0)
+
+
+def test_qos_events_the_node_asked_for_are_served(ros):
+    """A subscription's matched event (like the recorder's message-lost count) reaches it."""
+    matched = []
+    node = Node("lean_events", context=ros.context)
+    node.create_subscription(
+        Int32,
+        "/events_in",
+        lambda _m: None,
+        10,
+        event_callbacks=SubscriptionEventCallbacks(matched=matched.append),
+    )
+    lean = LeanExecutor()
+    lean.add_node(node)
+    try:
+        ros.publisher(Int32, "/events_in")
+        assert _spin_both(ros, lean, lambda: matched)
+        assert matched[0].current_count == 1 and matched[0].total_count == 1
+    finally:
+        lean.shutdown()
+        node.destroy_node()
 
 
 def test_parameter_services_answer(ros, echo):

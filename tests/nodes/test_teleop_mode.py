@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+import time
+
 import pytest
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock
 from tablis_interfaces.msg import SlaveSensors, TeleopMode
 from tablis_interfaces.srv import SetTeleopMode
 
+from tablis_teleop.conversions import time_from_ns
 from tablis_teleop.core.modes import ModeRequest
 from tablis_teleop.nodes.balance_assist import BalanceAssistNode
 from tablis_teleop.nodes.base import STREAM_QOS
@@ -32,8 +36,10 @@ def call(ros, client, mode, enable=False):
     return future.result()
 
 
-def hands(ros, node, sensors, load_n):
+def hands(ros, node, sensors, load_n, stamp_ns=None):
+    """Publish one sensor sample (stamped now, as a realtime sim does) and wait for it."""
     msg = SlaveSensors()
+    msg.header.stamp = time_from_ns(time.time_ns() if stamp_ns is None else stamp_ns)
     msg.left_hand.world.force.z = -load_n
     msg.right_hand.world.force.z = -load_n
     sensors.publish(msg)
@@ -95,6 +101,43 @@ def test_dual_arm_cannot_be_released_while_carrying(ros):
     hands(ros, node, sensors, 1.0)  # put down
     answer = call(ros, client, R.DUAL_ARM, False)
     assert answer.accepted and not answer.dual_arm
+
+
+def test_old_hand_loads_are_unknown(ros):
+    node, client, _, sensors = setup(ros, balance_node="", sensor_timeout_s=0.5)
+    assert call(ros, client, R.DUAL_ARM, True).accepted
+    old_ns = time.time_ns() - 2_000_000_000
+    sensors.publish(SlaveSensors(header=SlaveSensors().header))  # stamp 0: far too old
+    msg = SlaveSensors()
+    msg.header.stamp = time_from_ns(old_ns)
+    sensors.publish(msg)
+    ros.spin_for(0.3)
+    refused = call(ros, client, R.DUAL_ARM, False)
+    assert not refused.accepted and "hand loads unknown" in refused.reason
+    hands(ros, node, sensors, 1.0)  # fresh and light: released
+    assert call(ros, client, R.DUAL_ARM, False).accepted
+
+
+def test_lockstep_node_time_is_the_newest_clock_sample_read_on_demand(ros):
+    node, client, modes, sensors = setup(ros, balance_node="", sensor_timeout_s=0.5,
+                                         use_sim_time=True)  # fmt: skip
+    # rclpy's per-sample /clock subscription is gone: the node reads /clock when it needs it.
+    assert not [s for s in node.subscriptions if s.topic_name == "/clock"]
+    clock = ros.publisher(Clock, "/clock", STREAM_QOS)
+    assert ros.spin_until(lambda: clock.get_subscription_count() >= 1, 5.0)
+    clock.publish(Clock(clock=time_from_ns(10_000_000_000)))
+    assert ros.spin_until(lambda: node.now_ns() == 10_000_000_000, 3.0)
+    assert call(ros, client, R.DUAL_ARM, True).accepted
+    assert modes[-1].header.stamp.sec == 10  # stamped with sim time
+    msg = SlaveSensors()
+    msg.header.stamp = time_from_ns(9_000_000_000)  # 1 s of sim time old
+    msg.left_hand.world.force.z = msg.right_hand.world.force.z = -25.0
+    sensors.publish(msg)
+    ros.spin_for(0.3)
+    assert node.hand_loads() is None
+    hands(ros, node, sensors, 25.0, stamp_ns=9_800_000_000)
+    refused = call(ros, client, R.DUAL_ARM, False)
+    assert not refused.accepted and "both hands carry a load" in refused.reason
 
 
 def test_unknown_terrain_sets_the_balance_assist_parameters(ros):

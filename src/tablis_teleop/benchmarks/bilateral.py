@@ -4,29 +4,29 @@
 
 Runs ``config/graphs/bilateral_two_host.yaml`` (two emulated hosts, needs
 root) once per link profile (default ``nominal``, ``loaded``,
-``interference``) for ``--duration`` s of sim time (default 20), records
+``interference``, ``delay_150ms``) for ``--duration`` s of sim time (default 20), records
 both hosts, analyses each bag with :mod:`tablis_teleop.analysis` (the
 ``metrics.json`` of ``teleop analyze`` lands in ``BAG/analysis``) and prints
 one table:
 
 * fall (slave ground truth);
 * delay-prober round trips per segment (master: local; slave: across the
-  link twice), mean / p99 / max ms;
+  link twice), mean / p99 / max ms of sim time (the link is applied in sim
+  time; the wall-clock round trips are in ``bilateral_bench.json``);
 * lag of the slave's foot height and hands behind the master's (thesis: foot
   height ≈ 2 s, hands 0.2–0.3 s), by cross-correlation of the master's
   world-frame end effectors (/master/state) with the slave's FK;
 * the slave feet's forward advance (m);
 * the sim-time age of the master sample used by the operator tracker
-  (/operator/status ``master_sample_age_s``), median / max ms;
+  (/operator/status ``master_sample_age_s``) and of the slave feedback used by
+  the master's controller (/master/haptic_state ``feedback_age_s``), median /
+  max ms over the second half of the run;
 * wall time of the run (not a sim-time quantity: depends on the machine).
 
 Interference stalls are rare (one per 20 s of link time on average), so the
 ``interference`` run uses the smallest link seed whose stall schedule puts a
-stall of at least 100 ms inside the window the run is expected to cover
-(:func:`tablis_teleop.demo.seed_with_stall`; link time is wall time since the
-emulator started, and the lockstep sims run well below real time, so the
-window is set from ``STALL_WINDOW_S`` and ``WALL_PER_SIM_S``). Lags are
-in sim time, delays in wall time (the link's own clock).
+stall of at least 100 ms inside the walk (:func:`tablis_teleop.demo.seed_with_stall`;
+link time is the run's sim time). Lags, delays and ages are in sim time.
 """
 
 from __future__ import annotations
@@ -49,13 +49,10 @@ from tablis_teleop.orchestrator.graph import REPO_ROOT
 from tablis_teleop.orchestrator.run import RunOptions, execute, make_plan
 
 GRAPH = "bilateral_two_host"
-LINKS = ("nominal", "loaded", "interference")
+LINKS = ("nominal", "loaded", "interference", "delay_150ms")
 # As in tests/system/test_bilateral.py: a short countdown, the master walks from 4 s.
 SETS = ("operator_tracker.tracker.countdown_s=1.5", "tablis_sim.intent_start_s=4.0")
-# Link time (wall s since the emulator started) the stall should fall in: after
-# start-up (~30 s on a loaded 2-core machine) and within the run (RTF ~0.1-0.2).
-STALL_WINDOW_S = 40.0
-WALL_PER_SIM_S = 4.0
+WALK_START_S = 4.0  # sim s: the virtual operator's first step (SETS)
 
 
 def _lag_s(rec: Recording, effector: str, axes: slice) -> float | None:
@@ -99,16 +96,28 @@ def bilateral_metrics(bag: Path) -> dict[str, Any]:
             advance[foot] = float(x[-1] - x[0])
     ages_s = _master_sample_ages_s(bag)
     settled = ages_s[len(ages_s) // 2 :]
+    feedback_s = np.zeros(0)
+    if rec.has("/master/haptic_state"):
+        feedback_s = rec.col("/master/haptic_state", "feedback_age_s")
+        feedback_s = feedback_s[np.isfinite(feedback_s)]
+    feedback_settled = feedback_s[len(feedback_s) // 2 :]
     return {
         "analysis": metrics,
         "fallen": metrics["falls"].get("fallen") if metrics["falls"].get("available") else None,
         "delay": metrics["delay"].get("segments", {}),
+        "delay_time": metrics["delay"].get("time"),
+        "delay_wall": metrics["delay"].get("wall_segments", {}),
         "lags_s": lags,
         "foot_advance_m": advance,
         "master_sample_age_s": {
             "count": len(ages_s),
             "median": float(np.median(settled)) if len(settled) else None,
             "max": float(np.max(settled)) if len(settled) else None,
+        },
+        "feedback_age_s": {
+            "count": len(feedback_s),
+            "median": float(np.median(feedback_settled)) if len(feedback_settled) else None,
+            "max": float(np.max(feedback_settled)) if len(feedback_settled) else None,
         },
     }
 
@@ -132,7 +141,8 @@ def format_table(results: dict[str, dict[str, Any]]) -> str:
     """One row per link profile (see the module doc for the columns)."""
     header = (f"{'link':13s} {'fall':5s} {'master ms mean/p99/max':>23s} "
               f"{'slave ms mean/p99/max':>23s} {'foot lag':>9s} {'hand lag':>9s} "
-              f"{'advance':>8s} {'age ms med/max':>15s} {'wall s':>7s}")  # fmt: skip
+              f"{'advance':>8s} {'age ms med/max':>15s} {'feedback ms':>13s} "
+              f"{'wall s':>7s}")  # fmt: skip
     lines = ["", "Bilateral walk per link profile (lags: slave behind master, sim s)", header,
              "-" * len(header)]  # fmt: skip
     for link, r in results.items():
@@ -144,18 +154,21 @@ def format_table(results: dict[str, dict[str, Any]]) -> str:
         hand_lag = _worst([lags["left_hand"], lags["right_hand"]])
         advance = min(r["foot_advance_m"].values()) if r["foot_advance_m"] else None
         age = r["master_sample_age_s"]
+        feedback = r.get("feedback_age_s", {"median": None, "max": None})
         fall = {True: "FALL", False: "no", None: "?"}[r["fallen"]]
         lines.append(
             f"{link:13s} {fall:5s} {_delay(r['delay'].get('master')):>23s} "
             f"{_delay(r['delay'].get('slave')):>23s} {_fmt(foot_lag):>9s} {_fmt(hand_lag):>9s} "
             f"{_fmt(advance, digits=3):>8s} "
             f"{_fmt(age['median'], 1e3, 1) + '/' + _fmt(age['max'], 1e3, 1):>15s} "
+            f"{_fmt(feedback['median'], 1e3, 1) + '/' + _fmt(feedback['max'], 1e3, 1):>13s} "
             f"{r['wall_s']:7.0f}"
         )
     lines.append("(thesis: foot-height lag ≈ 2 s, hand lag 0.2–0.3 s, ping ≈ 2 ms nominal, "
                  "interference spikes up to 120 ms; advance = the slower slave foot's "
-                 "forward travel; age = slave sim time − stamp of the master sample used, "
-                 "second half of the run)")  # fmt: skip
+                 "forward travel; delays: delay-prober round trips in sim time; age = slave "
+                 "sim time − stamp of the master sample used, feedback = the same at the "
+                 "master's controller, second half of the run)")  # fmt: skip
     return "\n".join(lines)
 
 
@@ -175,13 +188,12 @@ def main(argv: list[str] | None = None) -> int:
     results: dict[str, dict[str, Any]] = {}
     code = 0
     for link in args.link or LINKS:
-        window_end_s = STALL_WINDOW_S + WALL_PER_SIM_S * args.duration
-        seed = seed_with_stall(link, STALL_WINDOW_S, window_end_s)
+        seed = seed_with_stall(link, WALK_START_S, max(WALK_START_S, args.duration - 1.0))
         print(f"=== {link}: {args.duration:g} s of sim time, link seed {seed} ===", flush=True)
-        stalls = scheduled_stalls(link, seed, window_end_s)
+        stalls = scheduled_stalls(link, seed, args.duration)
         if stalls:
-            print("link stalls at " + ", ".join(f"{t:.1f} s ({ms:.0f} ms)" for t, ms in stalls)
-                  + " of link time", flush=True)  # fmt: skip
+            print("link stalls at " + ", ".join(f"{t:.2f} s ({ms:.0f} ms)" for t, ms in stalls)
+                  + " of sim time", flush=True)  # fmt: skip
         bag = out / link
         options = RunOptions(graph=GRAPH, link=link, duration_s=args.duration, record=bag,
                              sets=SETS, run_dir=out / f"run-{link}", seed=seed,

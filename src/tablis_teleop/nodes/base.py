@@ -103,7 +103,8 @@ class RejectionCounter:
 def make_executor(node: Node) -> LeanExecutor | SingleThreadedExecutor:
     """The executor for ``node``'s process (see module docstring), ``node`` added."""
     if os.environ.get("TABLIS_EXECUTOR", "lean") != "stock":
-        lean = LeanExecutor()
+        # A collecting node (the recorder) may ask to be served in batches.
+        lean = LeanExecutor(getattr(node, "EXECUTOR_BATCH_S", 0.0))
         try:
             lean.add_node(node)
             return lean

@@ -13,17 +13,26 @@ processes that plumbing, not the control, set the real-time factor.
   order rcl reports them ready, every ready one per wait;
 * timers (any clock, sim time included: rcl wakes the wait on a clock jump);
 * services (the parameter services, so ``ros2 param set`` and the mode
-  switch's remote parameters work as with the stock executor).
+  switch's remote parameters work as with the stock executor);
+* QoS events a node asked for (message lost, matched, deadline, liveliness:
+  the recorder counts DDS-reported losses with them).
 
 What it does not serve, by design: service clients, coroutine callbacks
-(they need rclpy's tasks and futures), guard conditions and waitables (the
-QoS event handlers rclpy adds to every publisher and subscription; their
-only default action is a log line on incompatible QoS). A node with
-clients, an ``async`` callback or extra waitables is refused at
-:meth:`add_node`, so
+(they need rclpy's tasks and futures), guard conditions and waitables other
+than QoS event handlers, and the incompatible-QoS / incompatible-type events
+(rclpy adds a handler for them to every publisher and subscription; its only
+action is a log line, and serving them would put two more entities per
+endpoint in every wait). A node with clients, an ``async`` callback or extra
+waitables is refused at :meth:`add_node`, so
 :func:`~tablis_teleop.nodes.base.run_node` falls back to the stock executor
 for it. Callbacks run in one thread, as with SingleThreadedExecutor, and an
 exception raised in one propagates out of :meth:`spin` unchanged.
+
+Batching (``batch_period_s`` > 0, for nodes that only collect, like the
+recorder): after serving a wake-up the executor sleeps out the rest of the
+period and then drains every ready subscription, so one wait set rebuild
+(which costs a few µs per entity, ~40 entities for the recorder) serves
+several messages. Control nodes keep 0: every message is served at once.
 
 Shutdown: the context's SIGINT/SIGTERM guard condition is in every wait; when
 the context is no longer ok :meth:`spin` raises ExternalShutdownException, as
@@ -33,8 +42,9 @@ the stock executor does.
 from __future__ import annotations
 
 import inspect
+import time
 
-from rclpy.event_handler import EventHandler
+from rclpy.event_handler import EventHandler, QoSPublisherEventType, QoSSubscriptionEventType
 from rclpy.executors import ExternalShutdownException
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
@@ -42,6 +52,13 @@ from rclpy.signals import SignalHandlerGuardCondition
 from rclpy.subscription import Subscription
 
 WAIT_TIMEOUT_NS = 100_000_000  # re-check the context at least every 0.1 s
+# rclpy's default handlers on every endpoint: a log line only (module doc).
+_UNSERVED_EVENTS = (
+    QoSSubscriptionEventType.RCL_SUBSCRIPTION_REQUESTED_INCOMPATIBLE_QOS,
+    QoSSubscriptionEventType.RCL_SUBSCRIPTION_INCOMPATIBLE_TYPE,
+    QoSPublisherEventType.RCL_PUBLISHER_OFFERED_INCOMPATIBLE_QOS,
+    QoSPublisherEventType.RCL_PUBLISHER_INCOMPATIBLE_TYPE,
+)
 
 
 class UnsupportedNode(ValueError):
@@ -51,10 +68,13 @@ class UnsupportedNode(ValueError):
 class LeanExecutor:
     """Spins exactly one node; see the module docstring."""
 
-    def __init__(self) -> None:
+    def __init__(self, batch_period_s: float = 0.0) -> None:
+        if not batch_period_s >= 0.0:
+            raise ValueError(f"batch_period_s must be >= 0, got {batch_period_s}")
+        self.batch_period_s = float(batch_period_s)
         self._node: Node | None = None
         self._sigint: SignalHandlerGuardCondition | None = None
-        self._shape: tuple[int, int, int] = (-1, -1, -1)
+        self._shape: tuple[int, int, int, int] = (-1, -1, -1, -1)
         self._wait_set = None
 
     def add_node(self, node: Node) -> None:
@@ -76,18 +96,26 @@ class LeanExecutor:
         if node is None:
             raise RuntimeError("LeanExecutor.spin: no node added")
         context = node.context
+        batch_s = self.batch_period_s
         while context.ok():
             self.spin_once(WAIT_TIMEOUT_NS)
+            if batch_s:
+                time.sleep(batch_s)
         raise ExternalShutdownException()
 
     def spin_once(self, timeout_ns: int) -> None:
         """Wait up to ``timeout_ns`` and run every callback that became ready."""
         node = self._node
         subs, timers, services = list(node.subscriptions), list(node.timers), list(node.services)
-        shape = (len(subs), len(timers), len(services))
+        events = [
+            w
+            for w in node.waitables
+            if isinstance(w, EventHandler) and w.event_type not in _UNSERVED_EVENTS
+        ]
+        shape = (len(subs), len(timers), len(services), len(events))
         if shape != self._shape:  # an entity was added or destroyed: size a new wait set
             self._wait_set = _rclpy.WaitSet(
-                shape[0], 1, shape[1], 0, shape[2], 0, node.context.handle
+                shape[0], 1, shape[1], 0, shape[2], shape[3], node.context.handle
             )
             self._shape = shape
         ws = self._wait_set
@@ -98,6 +126,8 @@ class LeanExecutor:
             ws.add_timer(timer.handle)
         for srv in services:
             ws.add_service(srv.handle)
+        for event in events:
+            event.add_to_wait_set(ws)
         ws.add_guard_condition(self._sigint.handle)
         ws.wait(timeout_ns)
         if not node.context.ok():
@@ -110,9 +140,16 @@ class LeanExecutor:
                     timer.callback()
         ready = ws.get_ready_entities("subscription")
         if ready:
+            drain = self.batch_period_s > 0.0
             for sub in subs:
                 if sub.handle.pointer in ready:
-                    self._take(sub)
+                    while self._take(sub) and drain:
+                        pass
+        for event in events:
+            if event.is_ready(ws):
+                data = event.take_data()
+                if data:
+                    event.callback(data)
         if services:
             ready = ws.get_ready_entities("service")
             for srv in services:
@@ -122,14 +159,16 @@ class LeanExecutor:
                         srv.send_response(srv.callback(request, srv.srv_type.Response()), header)
 
     @staticmethod
-    def _take(sub: Subscription) -> None:
+    def _take(sub: Subscription) -> bool:
+        """Serve one message of ``sub``; False when there was none."""
         taken = sub.handle.take_message(sub.msg_type, sub.raw)
         if taken is None:
-            return
+            return False
         if sub._callback_type is Subscription.CallbackType.MessageOnly:
             sub.callback(taken[0])
         else:
             sub.callback(*taken)
+        return True
 
     def shutdown(self) -> None:
         """Release the signal guard condition."""

@@ -11,7 +11,9 @@ bag; ``recording_stats.json`` beside it has per-topic received and
 DDS-reported lost counts.
 
 Parameters: expected_outputs (topics whose first message is reported),
-bag_path, record_nodes, report_period_s. Wall clock only.
+bag_path, record_nodes, report_period_s. Wall clock only. Messages are
+served in 10 ms batches (``EXECUTOR_BATCH_S``): a recorder needs no lower
+latency, and one wake-up per batch costs far less CPU than one per message.
 
 Failure behaviour: a topic of an unknown message type is skipped and listed
 in the stats; the bag is closed on SIGINT/SIGTERM (a SIGKILL leaves an MCAP
@@ -64,6 +66,10 @@ def _msg_class(type_name: str) -> type | None:
 
 class GraphMonitor(Node):
     """See module docstring."""
+
+    # Served in 10 ms batches (nodes/executor.py): one wait set rebuild over ~40
+    # subscriptions per batch instead of per message; depth 200 covers a batch.
+    EXECUTOR_BATCH_S = 0.01
 
     def __init__(self, **kwargs: object) -> None:
         super().__init__("graph_monitor", **kwargs)

@@ -8,7 +8,9 @@ Topics and services:
                             accepted, why not, and the mode after it
     out  /teleop/mode       TeleopMode (reliable, transient local, depth 1): at start and after
                             every request; consumers read the mode from here
-    in   /slave/sensors     SlaveSensors (best effort): the hand wrenches, for the carrying guard
+    in   /slave/sensors     SlaveSensors: the hand wrenches, for the carrying guard (read on
+                            demand, see below)
+    in   /clock             rosgraph_msgs/Clock, lockstep runs only (read on demand)
 
 The rules are :mod:`tablis_teleop.core.modes`: ESTOP always; not from ESTOP
 straight into SYNC; options switched on only in SYNC; DUAL_ARM off (or IDLE,
@@ -33,6 +35,14 @@ current graphs follow the operator from the start), sensor_timeout_s,
 balance_node (empty: no balance_assist to configure), parameter_timeout_s,
 modes.hand_load_threshold_n.
 
+Cost: the node acts on requests, so it does not take the 500 Hz sensor
+stream (or, in lockstep, /clock) per sample: both are
+:class:`~tablis_teleop.nodes.on_demand.OnDemandReader` s, read when a
+request comes or a mode is published. Node time is the newest /clock sample
+in a lockstep run (``use_sim_time``; rclpy's own /clock subscription is
+switched off), the wall clock otherwise; a hand-load sample is too old when
+its stamp is more than ``sensor_timeout_s`` behind node time.
+
 Bad input: an unknown mode value is refused with a reason (counted in
 TeleopMode.refused_requests); non-finite hand forces count as unknown loads.
 """
@@ -48,6 +58,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock as ClockMsg
 from tablis_interfaces.msg import SlaveSensors, TeleopMode
 from tablis_interfaces.srv import SetTeleopMode
 
@@ -55,7 +66,8 @@ from tablis_teleop.conversions import to_msg
 from tablis_teleop.core import types as ct
 from tablis_teleop.core.config import param
 from tablis_teleop.core.modes import ModeConfig, ModeDecision, ModeMachine, ModeStatus, hand_loads_n
-from tablis_teleop.nodes.base import STREAM_QOS, run_node
+from tablis_teleop.nodes.base import run_node
+from tablis_teleop.nodes.on_demand import OnDemandReader, helper_node
 from tablis_teleop.nodes.params import declare_params
 
 SET_MODE_SERVICE = "/teleop/set_mode"
@@ -94,29 +106,41 @@ class TeleopModeNode(Node):
         self.machine = ModeMachine(c.modes, ModeStatus(ct.TeleopState[c.initial_state]))
         self.accepted_changes = 0
         self.refused_requests = 0
-        self._hand_loads: np.ndarray | None = None
-        self._hand_loads_ns = 0
+        # On-demand readers (module doc): rclpy's /clock subscription goes.
+        self.lockstep = bool(self.get_parameter("use_sim_time").value)
+        if self.lockstep:
+            self.set_parameters([Parameter("use_sim_time", value=False)])
+        self._readers = helper_node(self)
+        self._sensors = OnDemandReader(self._readers, SlaveSensors, SENSORS_TOPIC)
+        self._clock_reader = (
+            OnDemandReader(self._readers, ClockMsg, "/clock") if self.lockstep else None
+        )
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._balance = AsyncParameterClient(self, c.balance_node) if c.balance_node else None
         self._pub = self.create_publisher(TeleopMode, MODE_TOPIC, MODE_QOS)
-        self.create_subscription(SlaveSensors, SENSORS_TOPIC, self._on_sensors, STREAM_QOS)
         self.create_service(SetTeleopMode, SET_MODE_SERVICE, self._on_set_mode,
                             callback_group=MutuallyExclusiveCallbackGroup())  # fmt: skip
         self._publish(f"start in {c.initial_state}", refused=False)
         self.get_logger().info(f"mode {c.initial_state}; balance node {c.balance_node or '-'}")
 
     # ------------------------------------------------------------------ input
-    def _on_sensors(self, msg: SlaveSensors) -> None:
-        left, right = msg.left_hand.world.force, msg.right_hand.world.force
-        self._hand_loads = hand_loads_n((left.x, left.y, left.z), (right.x, right.y, right.z))
-        self._hand_loads_ns = self.get_clock().now().nanoseconds
+    def now_ns(self) -> int:
+        """Node time: the newest /clock sample in lockstep (0 before one), else wall time."""
+        if self._clock_reader is None:
+            return self.get_clock().now().nanoseconds
+        clock = self._clock_reader.take()
+        return 0 if clock is None else clock.clock.sec * 1_000_000_000 + clock.clock.nanosec
 
     def hand_loads(self) -> np.ndarray | None:
         """Latest (left, right) downward hand loads (N), or None if unknown or too old."""
-        age_s = (self.get_clock().now().nanoseconds - self._hand_loads_ns) * 1e-9
-        if self._hand_loads is None or age_s > self.config.sensor_timeout_s:
+        msg = self._sensors.take()
+        if msg is None:
             return None
-        return self._hand_loads
+        stamp_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        if (self.now_ns() - stamp_ns) * 1e-9 > self.config.sensor_timeout_s:
+            return None
+        left, right = msg.left_hand.world.force, msg.right_hand.world.force
+        return hand_loads_n((left.x, left.y, left.z), (right.x, right.y, right.z))
 
     # ------------------------------------------------------------------ service
     async def _on_set_mode(self, request, response):
@@ -169,11 +193,17 @@ class TeleopModeNode(Node):
     def _publish(self, reason: str, refused: bool) -> None:
         status = self.machine.status
         self._pub.publish(to_msg(ct.TeleopMode(
-            stamp_ns=self.get_clock().now().nanoseconds, state=status.state,
+            stamp_ns=self.now_ns(), state=status.state,
             dual_arm=status.dual_arm, unknown_terrain=status.unknown_terrain, reason=reason,
             last_request_refused=refused, accepted_changes=self.accepted_changes,
             refused_requests=self.refused_requests,
         )))  # fmt: skip
+
+
+    def destroy_node(self) -> None:
+        """Destroy the on-demand readers' helper node with this one."""
+        self._readers.destroy_node()
+        super().destroy_node()
 
 
 def main(args: list[str] | None = None) -> int:

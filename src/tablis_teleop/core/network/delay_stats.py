@@ -4,6 +4,11 @@ Probes are registered when sent and matched when they come back. A probe not
 back within ``loss_timeout_s`` counts as lost (a late return after that is
 ignored, so a probe is either received or lost, never both). ``summary``
 reports the window since the previous summary.
+
+Start-up: the probes sent before the first one that came back were sent
+before the reflector was discovered; when that first timely echo arrives they are
+dropped as ``unanswered_at_start``, not counted as link loss (a reflector that
+never answers still shows as 100 % loss).
 """
 
 from __future__ import annotations
@@ -41,6 +46,8 @@ class DelayWindow:
         self.total_sent = 0
         self.total_received = 0
         self.total_lost = 0
+        self.unanswered_at_start = 0
+        self._answered = False
 
     def reset(self) -> None:
         """Forget every probe and counter."""
@@ -68,6 +75,12 @@ class DelayWindow:
             self._lost += 1
             self.total_lost += 1
             return None
+        if not self._answered:
+            self._answered = True
+            before = [s for s in self._pending if s < seq]
+            for s in before:
+                del self._pending[s]
+            self.unanswered_at_start = len(before)
         self._rtts_s.append(max(rtt_s, 0.0))
         self.total_received += 1
         return rtt_s

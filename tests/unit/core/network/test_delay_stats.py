@@ -41,3 +41,17 @@ def test_pending_probes_are_not_lost_before_timeout():
 def test_bad_config():
     with pytest.raises(ConfigError):
         DelayWindowConfig(loss_timeout_s=0.0)
+
+
+def test_probes_sent_before_the_reflector_first_answered_are_not_link_loss():
+    w = DelayWindow("master", DelayWindowConfig(loss_timeout_s=0.5))
+    for seq in range(1, 21):
+        w.on_sent(seq, seq * 0.01)
+    # The reflector is discovered after probe 16: 17 is the first echo, 18 is lost later.
+    assert w.on_returned(17, 0.18) == pytest.approx(0.01)
+    assert w.unanswered_at_start == 16
+    assert w.on_returned(19, 0.2) == pytest.approx(0.01)
+    assert w.on_returned(20, 0.21) == pytest.approx(0.01)
+    s = w.summary(1.0, 0)
+    assert (s.received, s.lost) == (3, 1)  # probe 18: sent after the first answer, never back
+    assert w.on_returned(3, 1.0) is None  # a start-up probe is no longer pending
