@@ -199,7 +199,6 @@ class TeleopModeNode(Node):
             refused_requests=self.refused_requests,
         )))  # fmt: skip
 
-
     def destroy_node(self) -> None:
         """Destroy the on-demand readers' helper node with this one."""
         self._readers.destroy_node()
