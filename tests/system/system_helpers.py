@@ -102,4 +102,30 @@ def run_local_recorded(bag, sim_s: str, sets) -> tuple:
     rec = load_recording(bag)
     attach_motion(rec, load_robot("talos"))
     assert rec.motion is not None, rec.motion_reason
+    assert_exact_lockstep(result.stdout, rec)
     return rec, result.stdout
+
+
+def assert_exact_lockstep(stdout: str, rec=None) -> None:
+    """Every stage of a lockstep run consumed exactly its inputs of each stamp.
+
+    The humanoid sim's end-of-run summary says 0 stale commands and 0 overruns,
+    and (when the run's recording ``rec`` is given) the nodes' own counters
+    read 0: the sim's command timeouts, the stabilizer's command misses and
+    stale holds.
+    """
+    import re
+
+    from tablis_teleop.analysis.metrics import deadline_metrics
+
+    summaries = re.findall(r"summary: .*?(\d+) stale commands, (\d+) overruns", stdout)
+    assert summaries, "no humanoid_sim summary in the run's output"
+    assert all(s == ("0", "0") for s in summaries), summaries
+    if rec is None:
+        return
+    nodes = deadline_metrics(rec)["nodes"]
+    zero = {"humanoid_sim": ("command_timeouts",),
+            "slave_stabilizer": ("command_misses", "stale_holds")}  # fmt: skip
+    for node, keys in zero.items():
+        for key in keys:
+            assert nodes[node][key] == 0, (node, key, nodes[node])

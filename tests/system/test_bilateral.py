@@ -5,7 +5,7 @@ records both hosts and analyses the bag: exit 0, report and metrics written,
 ``metrics.json`` says no fall. The same bag is then read back here: no fall, the slave's feet walk forward
 after the master's odometry, the delay probers measured both segments, the
 master received the slave's wrenches, and the tracker used master samples
-of a bounded sim-time age. ``-s`` prints the lags (thesis: foot height
+of the sim-time age the link gives them. ``-s`` prints the lags (thesis: foot height
 ≈ 2 s, hands 0.2-0.3 s).
 """
 
@@ -15,7 +15,7 @@ import json
 
 import numpy as np
 import pytest
-from system_helpers import requires_root, run_teleop
+from system_helpers import assert_exact_lockstep, requires_root, run_teleop
 
 from tablis_teleop.analysis.bags import read_topics
 from tablis_teleop.analysis.metrics import attach_motion, delay_metrics, falls_metrics
@@ -68,6 +68,7 @@ def test_demo_bilateral_walk_across_the_nominal_link(tmp_path):
     falls = falls_metrics(rec)
     assert falls["available"] and falls["fallen"] is False, falls
     assert rec.motion is not None, rec.motion_reason
+    assert_exact_lockstep(result.stdout, rec)
 
     # The master walked: its odometry carried the feet forward in the world.
     master_lf = rec.col("/master/state", "left_foot")
@@ -83,27 +84,34 @@ def test_demo_bilateral_walk_across_the_nominal_link(tmp_path):
     lift_m = max(np.ptp(rec.motion.frames_m[f][:, 2]) for f in ("left_foot", "right_foot"))
     assert lift_m > 0.02, lift_m
 
-    # Delay probers: both segments measured; the slave one crosses the link twice (~2 ms).
+    # Delay probers: both segments measured. The link is in sim time, so the round trips
+    # the control loops felt are exact: the master segment is local (the probe is seen in
+    # the controller's 1 ms cycle of its stamp: 0 ms), the slave one crosses the nominal
+    # link twice (1 ms each way, jitter 0.2 ms) and waits for the stabilizer's 2 ms cycle.
     delay = delay_metrics(rec)
-    assert delay["available"], delay
+    assert delay["available"] and delay["time"] == "sim", delay
     master_seg, slave_seg = delay["segments"]["master"], delay["segments"]["slave"]
     assert master_seg["count"] > 100 and slave_seg["count"] > 100
-    assert slave_seg["mean_ms"] > master_seg["mean_ms"]
-    assert 1.0 < slave_seg["mean_ms"] < 100.0, slave_seg
-    assert slave_seg["loss"] < 0.05
+    assert master_seg["max_ms"] == 0.0, master_seg
+    assert 2.0 < slave_seg["mean_ms"] < 4.0 and slave_seg["max_ms"] < 6.0, slave_seg
+    assert master_seg["loss"] == 0.0 and slave_seg["loss"] == 0.0
+    wall_slave = delay["wall_segments"]["slave"]  # the real DDS crossing, beside it
+    assert wall_slave["count"] > 100 and wall_slave["mean_ms"] > 0.0
 
     # Force feedback path: the master saw the slave's foot wrenches (its weight on the soles).
     haptic_fz = np.abs(rec.col("/master/haptic_state", "left_foot_f_slave_n")[:, 2])
     assert np.nanmax(haptic_fz) > 50.0, np.nanmax(haptic_fz)
 
-    # Sim-time age of the master sample at the tracker (slave time - master stamp). Pacing
-    # guarantees the master never leads the slave clock it heard by more than max_lead_s
-    # (20 ms, + half a 1 ms step); how far it trails depends on the two sims' speeds.
+    # Sim-time age of the master sample at the tracker (slave time - master stamp): the
+    # newest /master/state (every 2 ms) the 1 ms link has delivered by the cycle, 2 ms;
+    # 4 ms only if a jitter draw passed 1 ms (5 sigma). Never from the future.
     age_s = _status_values(bag, "master_sample_age_s")
     age_s = age_s[np.isfinite(age_s)]
     assert len(age_s) > 20
-    assert age_s.min() >= -0.0205, age_s.min()
     settled = age_s[len(age_s) // 2 :]
+    assert age_s.min() >= 0.0, age_s.min()
+    assert np.median(settled) == pytest.approx(0.002, abs=1e-9), np.median(settled)
+    assert settled.max() <= 0.004 + 1e-9, settled.max()
 
     foot_lag = _lag(rec, "left_foot", "left_foot", slice(2, 3))
     hand_lag = _lag(rec, "left_hand", "left_hand", slice(0, 3))

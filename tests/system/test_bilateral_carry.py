@@ -22,7 +22,7 @@ from __future__ import annotations
 import subprocess
 
 import pytest
-from system_helpers import TELEOP, run_teleop, teleop_env
+from system_helpers import TELEOP, assert_exact_lockstep, run_teleop, teleop_env
 
 from tablis_teleop.benchmarks.bilateral_carry import (
     GRASP_AT_S,
@@ -56,6 +56,7 @@ def test_task_oriented_grasp_and_lift_of_the_pallet(tmp_path):
             requester.kill()
     assert result.returncode == 0, result.stdout[-5000:] + result.stderr[-2000:]
     assert "grasped pallet at t = 5.0" in result.stdout, result.stdout[-3000:]
+    assert_exact_lockstep(result.stdout)
     assert requester.returncode == 0 and "accepted=True dual_arm=True" in answer, answer
 
     m = carry_metrics(bag, until_walk=True)  # forces: lifted and held, before the walk

@@ -29,7 +29,7 @@ from __future__ import annotations
 import os
 
 import pytest
-from system_helpers import teleop_env
+from system_helpers import assert_exact_lockstep, teleop_env
 
 from tablis_teleop.analysis.recording import load_recording
 from tablis_teleop.benchmarks.bilateral_contact import (
@@ -56,6 +56,7 @@ def test_soft_vs_hard_block_shaped_vs_flat_feedback(tmp_path):
         assert proc.returncode == 0, stdout[-5000:]
         assert "s of sim time reached" in stdout, stdout[-3000:]
         rec = load_recording(tmp_path / name)
+        assert_exact_lockstep(stdout, rec)
         results[name] = {limb: contact_numbers(rec, limb) for limb in HANDS}
 
     for name, limbs in results.items():

@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import yaml
-from system_helpers import requires_root, run_teleop
+from system_helpers import assert_exact_lockstep, requires_root, run_teleop
 
 from tablis_teleop.analysis.bags import read_topics
 from tablis_teleop.analysis.metrics import attach_motion, falls_metrics
@@ -81,6 +81,7 @@ def test_link_outage_slave_holds_feedback_fades_both_resume_smoothly(tmp_path):
     assert run["link"]["time"] == "sim", run["link"]
     assert "operator input lost: holding" in output, output[-4000:]
     assert "operator input back: resuming" in output, output[-4000:]
+    assert_exact_lockstep(output, load_recording(bag))
     check_bags(bag, bag)
 
 

@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import pytest
-from system_helpers import run_teleop
+from system_helpers import assert_exact_lockstep, run_teleop
 
+from tablis_teleop.analysis.recording import load_recording
 from tablis_teleop.analysis.unilateral import unilateral_metrics
 from tablis_teleop.core.kinematics.robot_model import load_robot
 
@@ -19,6 +20,7 @@ def test_walk_forward_runs_without_fall_and_tracks(tmp_path):
                         "--duration", "26", "--record", str(bag), timeout_s=1500)  # fmt: skip
     assert result.returncode == 0, result.stdout[-4000:] + result.stderr
     assert "s of sim time reached" in result.stdout
+    assert_exact_lockstep(result.stdout, load_recording(bag))
     m = unilateral_metrics(bag, load_robot("talos"))
     assert m["fall"]["fallen"] is False
     # The four steps happened: both feet were lifted by most of the commanded height.
