@@ -4,6 +4,7 @@ Realtime (wall stamps, best effort, the watchdog) and lockstep (``use_sim_time``
 the cycle of t waits for the sensors of t and the feedback of t - P).
 """
 
+import dataclasses
 import time
 
 import numpy as np
@@ -111,15 +112,74 @@ def test_nan_sample_is_rejected_and_the_last_output_held(ros, chain):
     assert np.array_equal(held.com.position_m, good.com.position_m)
 
 
+def _lifting_right_foot(stamp_ns: int, seq: int, over_left: float) -> ct.WholeBodyTargets:
+    """The operator over the left foot (COM shifted by ``over_left``), right foot 0.1 m up."""
+    sample = initial_targets(stamp_ns, seq, (0.0, over_left, 0.0))
+    foot = sample.right_foot
+    return dataclasses.replace(
+        sample,
+        right_foot=ct.Pose.of(foot.position_m + np.array([0.0, 0.0, 0.1]), foot.quaternion_xyzw),
+        right_foot_force_n=0.0,
+        right_contact_intent=ct.ContactIntent.LIFTED,
+        left_contact_intent=ct.ContactIntent.LANDED,
+    )
+
+
+def _feet(state: BalanceState) -> str:
+    return ", ".join(
+        f"{name} foot state {f.state} at {f.height_above_floor_m:.3f} m"
+        for name, f in (("left", state.left_foot), ("right", state.right_foot))
+    )
+
+
 def test_silence_brings_both_feet_down(ros):
-    _node, pub, out, states = _realtime_chain(ros)
-    for i in range(5):
-        _send(ros, pub, out, initial_targets(time.time_ns(), i))
-    # No more input: the watchdog (wall clock here) runs the no-input cycle.
-    assert ros.spin_until(lambda: len(out) > 50, timeout_s=30.0)
+    # The watchdog stays out of the way while the samples come (see ``chain``) ...
+    node, pub, out, states = _realtime_chain(ros, watchdog_periods=1000.0)
+    # Samples at least 10 ms apart (the longest cycle the stage counts, so the COM moves in
+    # few samples and every cycle is as long), never stamped behind the node clock.
+    stamps = [time.time_ns()]
+
+    def next_stamp() -> int:
+        stamps.append(max(stamps[-1] + 10_000_000, time.time_ns()))
+        return stamps[-1]
+
+    target = initial_targets(0)
+    over_left = target.left_foot.position_m[1] - target.com.position_m[1]
+    # The COM over the left foot: with no ZMP feedback the assist takes its own LIPM ZMP of
+    # the COM, which must be inside the left sole for the right foot to lift off.
+    for i in range(150):
+        _send(ros, pub, out, initial_targets(next_stamp(), i, (0.0, over_left, 0.0)))
+    for i in range(150, 190):  # the operator lifts the right foot
+        lifted = _send(ros, pub, out, _lifting_right_foot(next_stamp(), i, over_left))
+    assert ros.spin_until(lambda: len(states) >= len(out), timeout_s=5.0)
+    # The assist has the right foot in the air: out of support, lifted, left foot carrying.
     state = states[-1]
-    assert state.left_foot.state in (FootState.SUPPORT, FootState.LOCKED_FOR_LANDING)
-    assert state.right_foot.state in (FootState.SUPPORT, FootState.LOCKED_FOR_LANDING)
+    assert state.right_foot.state == FootState.SWING, _feet(state)
+    assert state.right_foot.height_above_floor_m > 0.05
+    assert state.left_foot.state == FootState.SUPPORT
+    assert lifted.right_contact_intent == ct.ContactIntent.LIFTED
+    assert lifted.left_contact_intent == ct.ContactIntent.LANDED
+    assert lifted.right_foot.position_m[2] > 0.05
+    assert node.rejections.count == 0
+    # ... and runs the no-input cycle at its default (25 periods) once the samples stop.
+    assert node.set_parameters([Parameter("watchdog_periods", value=25.0)])[0].successful
+    n_input = len(out)
+
+    def both_down() -> bool:
+        if len(states) <= n_input:
+            return False
+        s = states[-1]
+        return all(
+            foot.state == FootState.SUPPORT and foot.height_above_floor_m < 0.006
+            for foot in (s.left_foot, s.right_foot)
+        )
+
+    assert ros.spin_until(both_down, timeout_s=60.0), _feet(states[-1])
+    assert _stamps(states[n_input:])[0] > _stamps(out[:n_input])[-1]  # watchdog cycles
+    landed = from_msg(out[-1])
+    assert landed.stamp_ns > lifted.stamp_ns
+    assert landed.right_contact_intent == landed.left_contact_intent == ct.ContactIntent.LANDED
+    assert landed.right_foot.position_m[2] < 0.006  # within the contact height
     assert all(np.isfinite(from_msg(m).com.position_m).all() for m in out)
 
 

@@ -8,8 +8,6 @@ from hypothesis import strategies as st
 
 from tablis_teleop.core.haptics import terms
 
-finite = st.floats(-1e4, 1e4, allow_nan=False)
-
 
 def test_gravity_compensation_scales_and_clips():
     g = np.array([10.0, -50.0, 200.0])
@@ -74,14 +72,38 @@ def test_foot_horizontal_torque_levels_the_sole_and_leaves_yaw_free():
                                                        300.0, 30.0, 20.0)) == pytest.approx(20.0)  # fmt: skip
 
 
-@given(st.tuples(finite, finite), st.tuples(finite, finite), st.tuples(finite, finite))
-def test_foot_lock_forces_are_always_equal_and_opposite(pl, pr, vl):
-    left, right = terms.foot_lock_forces(
-        np.array([*pl, 0.0]), np.array([*pr, 0.0]), np.array([*vl, 0.0]), np.zeros(3),
-        np.array([0.1, 0.34]), 2000.0, 100.0, 150.0,
-    )  # fmt: skip
-    assert np.array_equal(left, -right)
-    assert np.linalg.norm(left) <= 150.0 + 1e-9 and left[2] == 0.0
+LOCK_OFFSET = np.array([0.1, 0.34])
+LOCK_GAINS = (2000.0, 100.0, 150.0)  # stiffness (N/m), damping (N s/m), largest force (N)
+point = st.tuples(st.floats(-2.0, 2.0), st.floats(-2.0, 2.0), st.floats(-2.0, 2.0)).map(np.array)
+speed = st.tuples(st.floats(-5.0, 5.0), st.floats(-5.0, 5.0), st.floats(-5.0, 5.0)).map(np.array)
+
+
+def _lock(left_m, right_m, left_mps, right_mps, offset_m=LOCK_OFFSET):
+    return terms.foot_lock_forces(left_m, right_m, left_mps, right_mps, offset_m, *LOCK_GAINS)
+
+
+@given(point, point, speed, speed, point, speed)
+def test_foot_lock_force_is_the_clipped_pd_of_the_feet_relative_motion(
+    pl, pr, vl, vr, shift, drift
+):
+    """Two different feet (positions, heights, velocities): the lock acts on their difference."""
+    left, right = _lock(pl, pr, vl, vr)
+    # Thesis 5.5 item 8, by hand: a PD on the horizontal offset left - right and its rate,
+    # clipped in norm to the largest force; the left foot gets it, the right the reaction.
+    stiffness, damping, max_force = LOCK_GAINS
+    pd = -stiffness * ((pl[:2] - pr[:2]) - LOCK_OFFSET) - damping * (vl[:2] - vr[:2])
+    norm = float(np.linalg.norm(pd))
+    expected = pd if norm <= max_force else pd * (max_force / norm)
+    assert np.allclose(left, [*expected, 0.0], rtol=1e-9, atol=1e-9)
+    assert np.allclose(right, [*-expected, 0.0], rtol=1e-9, atol=1e-9)
+    # Both feet sliding together over the virtual floor (the same shift and velocity, any
+    # height) change nothing: the lock holds their relative position, not where they are.
+    moved = _lock(pl + shift, pr + shift, vl + drift, vr + drift)
+    assert np.allclose(moved, (left, right), rtol=1e-9, atol=1e-6)
+    # The feet named the other way round (offset right - left): the forces swap.
+    swapped_right, swapped_left = _lock(pr, pl, vr, vl, -LOCK_OFFSET)
+    assert np.allclose(swapped_left, left, atol=1e-9)
+    assert np.allclose(swapped_right, right, atol=1e-9)
 
 
 def test_foot_lock_holds_the_offset():
