@@ -59,6 +59,10 @@ class WalkingMetrics:
     swing_height_max_m: float
     lock_force_peak_n: float  # largest |Fx, Fy| of the relative-position lock
     lock_force_imbalance_n: float  # largest |F_left + F_right| in double stance (should be 0)
+    # How far the feet's horizontal offset drifts within a double stance (what the lock
+    # holds): per double-stance interval the largest distance from its offset at the start.
+    lock_drift_median_m: float
+    lock_drift_max_m: float
     odometry_x_m: float
     walked_truth_m: float  # what the operator meant to walk
     odometry_error_ratio: float  # (odometry x - truth) / truth
@@ -67,6 +71,13 @@ class WalkingMetrics:
     hip_pitch_peak_nm: float
     hip_pitch_p99_nm: float  # 99th percentile of |hip pitch torque| (both legs)
     hip_pitch_rated_nm: float = HIP_PITCH_RATED_NM
+
+
+def _double_stance_drifts_m(offset_m: np.ndarray, both: np.ndarray) -> np.ndarray:
+    """Per run of ``both`` (double stance): the largest |offset - its first value| (m)."""
+    edges = np.flatnonzero(np.diff(np.concatenate(([0], both.astype(int), [0]))))
+    runs = zip(edges[::2], edges[1::2], strict=True)
+    return np.array([np.linalg.norm(offset_m[a:b] - offset_m[a], axis=1).max() for a, b in runs])
 
 
 def walking(log: ScenarioLog, intent: WalkIntent) -> WalkingMetrics:
@@ -84,6 +95,7 @@ def walking(log: ScenarioLog, intent: WalkIntent) -> WalkingMetrics:
     both = contact[:, 0] & contact[:, 1]
     lock_l, lock_r = lock[:, feet[0], :2], lock[:, feet[1], :2]
     imbalance = np.abs(lock_l + lock_r)[both].max() if both.any() else 0.0
+    drifts = _double_stance_drifts_m(ee[:, feet[0], :2] - ee[:, feet[1], :2], both)
     tau = log.array("tau_total_nm")
     hip = [log.joint("left_hip_pitch"), log.joint("right_hip_pitch")]
     odom = log.array("odometry")
@@ -97,6 +109,8 @@ def walking(log: ScenarioLog, intent: WalkIntent) -> WalkingMetrics:
         swing_height_max_m=float(z[swing].max()) if swing.any() else 0.0,
         lock_force_peak_n=float(np.linalg.norm(lock_l, axis=1).max()),
         lock_force_imbalance_n=float(imbalance),
+        lock_drift_median_m=float(np.median(drifts)) if drifts.size else 0.0,
+        lock_drift_max_m=float(drifts.max()) if drifts.size else 0.0,
         odometry_x_m=float(odom[-1, 0]),
         walked_truth_m=truth,
         odometry_error_ratio=float((odom[-1, 0] - truth) / truth) if truth > 0 else 0.0,

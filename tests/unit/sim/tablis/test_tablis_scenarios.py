@@ -67,10 +67,18 @@ def test_walking_stance_height_and_floor_force(walk):
     assert m.swing_height_max_m > 0.06
 
 
-def test_walking_lock_forces_are_equal_and_opposite(walk):
+def test_walking_lock_holds_the_feet_together_in_double_stance(walk):
+    """Thesis 5.5 item 8: in double stance the lock keeps the pedals' relative position.
+
+    Measured (10 steps of 0.2 m): the feet's horizontal offset drifts by 7.8 mm in the
+    median double stance with the lock, 15.2 mm with it switched off (26 / 60 mm in the
+    worst one, the walk's first and last). Equal and opposite lock forces hold by
+    construction, so they are not what is checked here.
+    """
     _, _, m = walk
     assert m.lock_force_peak_n > 5.0  # the lock does work in double stance
-    assert m.lock_force_imbalance_n < 1e-9
+    assert m.lock_drift_median_m < 0.010, m.lock_drift_median_m
+    assert m.lock_drift_max_m < 0.040, m.lock_drift_max_m
 
 
 def test_walking_odometry_within_5_percent(walk):
