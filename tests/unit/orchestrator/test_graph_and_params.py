@@ -208,9 +208,16 @@ def test_emulated_hosts_apply_the_link_in_sim_time_in_the_receiving_stages():
     links = _link_params(plan)
     # Every lockstep stage (the receivers of the link's streams among them) gets the run's
     # link; nodes without the lockstep group get nothing.
-    for name in ("tablis_controller", "operator_tracker", "tablis_sim", "humanoid_sim"):
+    # The delay prober takes it too: its probes follow the link in sim time.
+    for name in (
+        "tablis_controller",
+        "operator_tracker",
+        "tablis_sim",
+        "humanoid_sim",
+        "boundary_prober",
+    ):
         assert links[name] == sim_link, name
-    assert links["teleop_mode"] == {} and links["boundary_prober"] == {}
+    assert links["teleop_mode"] == {}
     link = plan.to_dict()["link"]
     assert (link["profile"], link["time"], link["seed"]) == ("nominal", "sim", 7)
     assert "receiving stages" in link["applied_by"]
