@@ -62,7 +62,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from tablis_interfaces.msg import SlaveSensors, TeleopMode
 from tablis_interfaces.srv import SetTeleopMode
 
-from tablis_teleop.conversions import to_msg
+from tablis_teleop.conversions import ns_from_time, to_msg
 from tablis_teleop.core import types as ct
 from tablis_teleop.core.config import param
 from tablis_teleop.core.modes import ModeConfig, ModeDecision, ModeMachine, ModeStatus, hand_loads_n
@@ -129,14 +129,14 @@ class TeleopModeNode(Node):
         if self._clock_reader is None:
             return self.get_clock().now().nanoseconds
         clock = self._clock_reader.take()
-        return 0 if clock is None else clock.clock.sec * 1_000_000_000 + clock.clock.nanosec
+        return 0 if clock is None else ns_from_time(clock.clock)
 
     def hand_loads(self) -> np.ndarray | None:
         """Latest (left, right) downward hand loads (N), or None if unknown or too old."""
         msg = self._sensors.take()
         if msg is None:
             return None
-        stamp_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        stamp_ns = ns_from_time(msg.header.stamp)
         if (self.now_ns() - stamp_ns) * 1e-9 > self.config.sensor_timeout_s:
             return None
         left, right = msg.left_hand.world.force, msg.right_hand.world.force
