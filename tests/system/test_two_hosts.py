@@ -80,7 +80,11 @@ def test_outage_profile_is_armed_at_readiness_and_drops_frames(tmp_path):
     window = stats["outages"][0]
     assert window["end_s"] - window["start_s"] == pytest.approx(2.0)
     dropped = {d: v["dropped_outage"] for d, v in stats["directions"].items()}
-    assert all(n > 0 for n in dropped.values()), dropped
+    # The boundary sends 100 probes/s to the slave: ~200 fall into the window. The
+    # slave only answers probes, so in the window it sends nothing of its own but
+    # DDS discovery announcements (one every few seconds): its direction may drop
+    # none (the emulator drops both directions: tests/unit/core/network/test_profiles.py).
+    assert dropped["master->slave"] >= 100, dropped
     # The slave segment crosses the link: its probes sent during the outage were lost.
     slave = samples["slave"].summary()
     assert slave["loss"] > 0.0, slave
