@@ -14,6 +14,7 @@ def _params(**values):
     return [Parameter(k, value=v) for k, v in values.items()]
 
 
+@pytest.mark.wallclock  # real-time nodes: bounds on wall delays
 def test_boundary_and_reflectors_measure_both_segments(ros):
     ros.add(DelayProber, parameter_overrides=_params(probe_rate_hz=200.0, stats_period_s=0.5))
     ros.add(

@@ -37,6 +37,9 @@ from tablis_teleop.orchestrator.netns import (
     list_namespaces,
 )
 
+# Round trips through the emulator in wall time: run alone (bringup_scripts/test).
+pytestmark = pytest.mark.wallclock
+
 REPO = Path(__file__).resolve().parents[2]
 NETEM_DIR = REPO / "config" / "netem"
 PORT = 47000

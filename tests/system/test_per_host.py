@@ -15,7 +15,7 @@ from tablis_teleop.orchestrator.graph import CONFIG_DIR
 from tablis_teleop.orchestrator.netns import EmulatedHosts
 from tablis_teleop.orchestrator.peers import interfaces_share_dir
 
-pytestmark = [pytest.mark.slow, pytest.mark.netns, requires_root]
+pytestmark = [pytest.mark.slow, pytest.mark.netns, pytest.mark.wallclock, requires_root]
 
 # The graph's own host addresses: each orchestrator finds its address on its "machine".
 HOSTS = {"master": "10.231.0.1/24", "slave": "10.231.0.2/24"}

@@ -12,7 +12,7 @@ from system_helpers import requires_root, run_teleop
 from tablis_teleop.analysis.delay import load_delay_samples
 from tablis_teleop.demo import scheduled_stalls, seed_with_stall
 
-pytestmark = [pytest.mark.slow, pytest.mark.netns, requires_root]
+pytestmark = [pytest.mark.slow, pytest.mark.netns, pytest.mark.wallclock, requires_root]
 
 
 def _run(tmp_path, link: str, duration_s: float, seed: int = 0):
