@@ -7,8 +7,6 @@ run side by side never see each other's nodes.
 
 import os
 
-import pytest
-
 # ROS allows domains 0..101 on Linux; 100 and 101 are left to tests that start
 # a second graph of their own (the contact test's flat run).
 _LAST_SHARED_DOMAIN = 99
