@@ -81,6 +81,7 @@ from tablis_teleop.core.balance.workspace import (
     Quat,
     RotationLimits,
     clamp_com_height,
+    limit_reach,
     limit_rotation,
     limit_step_reach,
     limit_yaw_tilt,
@@ -196,6 +197,12 @@ class BalanceConfig:
     head_pitch_min_deg: float = param(-10.0, "head pitch min [impl]", lo=-90.0, hi=90.0)
     head_pitch_max_deg: float = param(20.0, "head pitch max [impl]", lo=-90.0, hi=90.0)
     head_yaw_limit_deg: float = param(40.0, "head yaw limit [impl]", lo=0.0, hi=180.0)
+    hand_reach_max_m: float = param(
+        1.2, "hand targets within this of the COM target (ours)", lo=0.1, hi=5.0
+    )
+    head_reach_max_m: float = param(
+        1.0, "head target within this of the COM target (ours)", lo=0.1, hi=5.0
+    )
     contact_lift_force_n: float = param(
         20.0, "operator foot lifted below [impl]", lo=0.0, hi=2000.0
     )
@@ -311,6 +318,7 @@ class BalanceCounters:
     crossing_feet_clamped: int = 0
     step_reach_clamped: int = 0
     rotations_clamped: int = 0
+    reach_clamped: int = 0  # hand / head targets beyond the limbs' reach
     com_height_clamped: int = 0
     com_limited: int = 0
     output_guard_active: int = 0
@@ -945,9 +953,6 @@ class BalanceAssist:
                 sample.quats[_HEAD], self._head_limits, quat_multiply(com_q, self._head_neutral)
             )
             counters["rotations_clamped"] += c0 + c1 + c2 + c3
-            rhand = (sample.positions[_RHAND], rhand_q)
-            lhand = (sample.positions[_LHAND], lhand_q)
-            head = (sample.positions[_HEAD], head_q)
             com_target = np.array(sample.positions[_COM], dtype=float)
             com_target[2], z_clamped = clamp_com_height(
                 float(com_target[2]),
@@ -956,6 +961,12 @@ class BalanceAssist:
                 cfg.com_height_max_offset_m,
             )
             counters["com_height_clamped"] += z_clamped
+            center = tuple(sample.positions[_COM])
+            rhand_p, r1 = limit_reach(tuple(sample.positions[_RHAND]), center, cfg.hand_reach_max_m)
+            lhand_p, r2 = limit_reach(tuple(sample.positions[_LHAND]), center, cfg.hand_reach_max_m)
+            head_p, r3 = limit_reach(tuple(sample.positions[_HEAD]), center, cfg.head_reach_max_m)
+            counters["reach_clamped"] += r1 + r2 + r3
+            rhand, lhand, head = (rhand_p, rhand_q), (lhand_p, lhand_q), (head_p, head_q)
         self._com_q = com_q
 
         # Operator foot targets: yaw relative to the COM heading, tilt, height above the floor.

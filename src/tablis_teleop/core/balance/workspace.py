@@ -5,8 +5,10 @@ support foot, feet at least 0.16 m apart laterally, swing height ≤ 0.5 m plus 
 0.01 m offset, COM height −0.15…+0.03 m of the initial one, and rotation limits
 (deg) COM roll/pitch ±30; feet roll/pitch ±30, yaw R −20…5 / L −5…20 (relative
 to the COM heading); hands ±30 and head pitch −10…20, yaw ±40 (relative to the
-waist). Operator foot contact intent: lifted when its sole force drops below
-20 N, landed when it rises above 50 N.
+waist). Ours: hands and head within a reach of the COM (:func:`limit_reach`),
+so no target the limbs cannot reach is passed to the IK. Operator foot
+contact intent: lifted when its sole force drops below 20 N, landed when it
+rises above 50 N.
 
 Rotations are split into a *yaw* about the world z axis and a *tilt* (swing-twist
 decomposition): ``q = q_z(ψ) ⊗ q_tilt`` with ``q_tilt`` a rotation about a
@@ -229,6 +231,24 @@ def clamp_com_height(
     """COM height clipped to ``[initial + min_offset, initial + max_offset]``; ``(z, clamped)``."""
     z = _clip(com_z_m, initial_com_z_m + min_offset_m, initial_com_z_m + max_offset_m)
     return z, z != com_z_m
+
+
+def limit_reach(
+    point_m: tuple[float, float, float],
+    center_m: tuple[float, float, float],
+    reach_max_m: float,
+) -> tuple[tuple[float, float, float], bool]:
+    """``point_m`` pulled onto the sphere of ``reach_max_m`` around ``center_m`` if beyond it.
+
+    A hand or head target farther from the COM than the robot's limbs reach is
+    moved along the same direction to the reach; returns ``(point, clamped)``.
+    """
+    dx, dy, dz = (point_m[0] - center_m[0], point_m[1] - center_m[1], point_m[2] - center_m[2])
+    distance = math.sqrt(dx * dx + dy * dy + dz * dz)
+    if distance <= reach_max_m:
+        return point_m, False
+    k = reach_max_m / distance
+    return (center_m[0] + k * dx, center_m[1] + k * dy, center_m[2] + k * dz), True
 
 
 class ContactIntentFilter:

@@ -151,6 +151,35 @@ def test_foot_far_below_the_floor_is_clamped_and_counted():
     assert state.counters.feet_below_floor_clamped == 40
 
 
+def test_hand_and_head_targets_beyond_reach_are_pulled_in_and_counted():
+    # The rogue publisher of issue 18 lifted a hand target to 8.7 m: nothing that far
+    # may reach the IK. A target inside the reach passes unchanged.
+    cfg = BalanceConfig()
+    assist = BalanceAssist(cfg)
+    out, state = standing(assist, 5)
+    assert state.counters.reach_clamped == 0
+    inside = out.left_hand.position_m.copy()
+    rogue = dataclasses.replace(
+        STAND,
+        left_hand=Pose.of((0.3, 0.3, 8.7)),
+        head=Pose.of((0.0, -5.0, 0.9)),
+    )
+    out, state = standing(assist, 10, 5 * DT, rogue)
+    com = np.asarray(STAND.com.position_m)
+    to_hand = out.left_hand.position_m - com
+    # The assisted hands ride on the assisted torso (a small shift at most).
+    assert np.linalg.norm(to_hand) == pytest.approx(cfg.hand_reach_max_m, abs=0.02)
+    asked = np.array([0.3, 0.3, 8.7]) - com
+    assert to_hand / np.linalg.norm(to_hand) == pytest.approx(
+        asked / np.linalg.norm(asked), abs=0.02
+    )
+    assert np.linalg.norm(out.head.position_m - com) == pytest.approx(
+        cfg.head_reach_max_m, abs=0.02
+    )
+    assert out.right_hand.position_m[2] == pytest.approx(inside[2], abs=0.02)  # untouched
+    assert state.counters.reach_clamped == 20  # two targets per cycle, 10 cycles
+
+
 def test_crossing_feet_are_clamped_and_counted():
     assist = BalanceAssist()
     standing(assist)

@@ -10,6 +10,7 @@ from tablis_teleop.core.balance.workspace import (
     ContactIntentFilter,
     RotationLimits,
     clamp_com_height,
+    limit_reach,
     limit_rotation,
     limit_step_reach,
     quat_conjugate,
@@ -112,3 +113,12 @@ def test_contact_intent_hysteresis():
         ContactIntentFilter(50.0, 20.0)
     with pytest.raises(ValueError):
         quat_normalized((0.0, 0.0, 0.0, 0.0))
+
+
+def test_limit_reach_keeps_the_direction_and_passes_what_is_inside():
+    center = (1.0, 2.0, 0.9)
+    assert limit_reach((1.5, 2.0, 0.9), center, 1.0) == ((1.5, 2.0, 0.9), False)
+    point, clamped = limit_reach((1.0, 2.0, 10.9), center, 1.2)
+    assert clamped and point == pytest.approx((1.0, 2.0, 2.1))
+    point, clamped = limit_reach((4.0, 6.0, 0.9), center, 1.0)  # 3-4-5 triangle
+    assert clamped and point == pytest.approx((1.6, 2.8, 0.9))
