@@ -13,6 +13,7 @@ from tablis_interfaces.msg import (
     FloorHeights,
     SlaveSensors,
     StabilizerState,
+    TeleopMode,
     WholeBodyCommand,
 )
 
@@ -34,6 +35,7 @@ from tablis_teleop.nodes.slave_stabilizer import (
     WHOLE_BODY_TOPIC,
     SlaveStabilizerNode,
 )
+from tablis_teleop.nodes.teleop_mode import MODE_QOS, MODE_TOPIC
 
 MS = 1_000_000
 P = 2 * MS
@@ -257,6 +259,36 @@ def test_a_stale_command_makes_the_robot_hold(ros, robot, samples):
     assert StabilizerMode.RESUMING in modes[:40]  # fresh at first (blending in from start-up)
     assert io["state"][-1].stale_holds == 1
     assert node.command_misses >= node.cycles - 1  # only the sample of 0 had its command
+
+
+def test_estop_holds_from_the_next_cycle_until_released(ros, robot, samples):
+    node, io = setup(ros)
+    mode = ros.publisher(TeleopMode, MODE_TOPIC, MODE_QOS)
+    arm = 7 + robot.joint_index("arm_left_1_joint")
+
+    def cycle(k, arm_offset_rad=0.0):
+        io["command"].publish(standing_command(robot, k * P, arm_offset_rad))
+        io["sensors"].publish(sensors_msg(samples, k * P))
+        assert ros.spin_until(lambda: len(io["state"]) > k, timeout_s=10.0)
+
+    for k in range(5):
+        cycle(k)
+    assert io["state"][-1].mode != StabilizerMode.HOLDING
+    mode.publish(TeleopMode(state=TeleopMode.ESTOP))
+    assert ros.spin_until(lambda: node.estop, timeout_s=5.0)
+    for k in range(5, 30):  # the operator keeps asking for a raised arm
+        cycle(k, arm_offset_rad=0.3)
+    held = [s.mode for s in io["state"][5:30]]
+    assert held == [StabilizerMode.HOLDING] * 25  # from the first cycle after the request
+    arm_rad = [m.positions_rad[arm - 7] for m in io["joint"][5:30]]
+    assert max(abs(a - arm_rad[0]) for a in arm_rad) < 0.01  # the command is not followed
+    mode.publish(TeleopMode(state=TeleopMode.HOLD))  # leaving ESTOP is an explicit request
+    assert ros.spin_until(lambda: not node.estop, timeout_s=5.0)
+    for k in range(30, 35):
+        cycle(k, arm_offset_rad=0.3)
+    assert [s.mode for s in io["state"][30:35]] == [StabilizerMode.RESUMING] * 5
+    assert node.stage.guard.estop_holds == 1
+    assert io["state"][-1].stale_holds == 0  # an emergency stop is not a stale command
 
 
 def test_floor_heights_of_t_reach_the_stabilizer_and_bad_ones_are_refused(ros, robot, samples):

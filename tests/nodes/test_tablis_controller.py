@@ -190,6 +190,45 @@ def test_dual_arm_mode_from_teleop_mode_couples_the_grips(ros, controller):
     assert np.allclose(f_left, -f_right, atol=1e-6)
 
 
+def test_estop_makes_the_master_limp_but_damped_from_the_next_cycle(ros, controller):
+    node, pubs, out = controller
+    mode_pub = ros.publisher(TeleopMode, MODE_TOPIC, MODE_QOS)
+    q = TABLIS.master.q_home_rad.copy()
+    for side in ("left", "right"):  # feet 1-2 mm into the virtual floor: it pushes back
+        q[NAMES.index(f"{side}_knee_pitch")] -= 0.005
+    v = np.zeros(len(NAMES))
+    v[NAMES.index("left_elbow_pitch")] = 0.5  # the operator moves an arm
+
+    def send(k):
+        msg = _joint_state(10**9 + k * 10**6, q)
+        msg.velocity = [float(x) for x in v]
+        _send(ros, pubs, out, msg)
+        assert ros.spin_until(lambda: len(out["haptic"]) > k, 5.0)
+        return from_msg(out["haptic"][-1])
+
+    before = send(0)
+    assert np.abs(before.tau_feedback_nm).max() > 1.0  # the floor pushes the feet
+    mode_pub.publish(TeleopMode(state=TeleopMode.ESTOP))
+    assert ros.spin_until(lambda: node.estop, 5.0)
+    stopped = send(1)
+    assert np.abs(stopped.tau_feedback_nm).max() == 0.0  # no force term reaches the operator
+    elbow = NAMES.index("left_elbow_pitch")
+    assert stopped.tau_refpos_nm[elbow] < 0.0  # damping against the arm's motion
+    kd = node.controller.config.estop.damping_ratio_s * TABLIS.master.tau_continuous_nm
+    np.testing.assert_allclose(stopped.tau_refpos_nm, -kd * v)
+    np.testing.assert_allclose(stopped.tau_gcomp_nm, before.tau_gcomp_nm)  # weight still carried
+    expected = np.clip(
+        stopped.tau_gcomp_nm + stopped.tau_jlimit_nm + stopped.tau_refpos_nm,
+        -TABLIS.master.tau_limit_nm,
+        TABLIS.master.tau_limit_nm,
+    )
+    np.testing.assert_allclose(stopped.tau_total_nm, expected)
+    mode_pub.publish(TeleopMode(state=TeleopMode.HOLD))  # released by an explicit request
+    assert ros.spin_until(lambda: not node.estop, 5.0)
+    released = send(2)
+    assert np.abs(released.tau_feedback_nm).max() > 1.0
+
+
 # --- lockstep (use_sim_time): the stamp grid and the sim-time link ------------------
 
 

@@ -7,6 +7,8 @@ Topics:
                                       under each sole, so a sole on a detected step is a
                                       support foot; without it both feet stand on the level
                                       of the lower commanded sole
+    in   /teleop/mode                 TeleopMode (reliable, transient local), from teleop_mode:
+                                      while its state is ESTOP the robot holds
     out  /slave/joint_command         WholeBodyCommand: final joint positions (+ velocities),
                                       stamped with the sensor sample's time t
     out  /slave/stabilizer_state      StabilizerState: ZMP / DCM errors, compliance offsets,
@@ -25,6 +27,14 @@ Parameters: robot, control_period_s, use_floor_heights, lockstep.deadlock_guard_
 the stabilizer gains (:class:`~tablis_teleop.core.stabilizer.stabilizer.StabilizerConfig`,
 ``stabilizer.*``) and the command guard (``guard.*``: command_timeout_s,
 joint_limit_tolerance_rad, hold_speed_fraction, resume_time_s).
+
+Emergency stop: from the first cycle after a /teleop/mode with state ESTOP
+arrives, the guard moves the robot to its safe double-support posture and
+holds it (StabilizerState mode HOLDING, a warning in the log; the guard
+counts it in ``estop_holds``, not as a stale hold); the commands keep being
+validated. When a later
+mode leaves ESTOP (an explicit HOLD or IDLE request: teleop_mode's rule) the
+robot resumes with the guard's blend.
 
 Bad input: whole-body commands with non-finite values, wrong sizes, unknown
 or missing joint names, out-of-limit joints or stale/out-of-order stamps are
@@ -46,7 +56,13 @@ import time
 from dataclasses import dataclass, field, replace
 
 from rclpy.node import Node
-from tablis_interfaces.msg import FloorHeights, SlaveSensors, StabilizerState, WholeBodyCommand
+from tablis_interfaces.msg import (
+    FloorHeights,
+    SlaveSensors,
+    StabilizerState,
+    TeleopMode,
+    WholeBodyCommand,
+)
 
 from tablis_teleop.conversions import append_stage, ns_from_time, time_from_ns, trace_to_msg
 from tablis_teleop.core.config import param
@@ -60,6 +76,7 @@ from tablis_teleop.nodes.lockstep import LockstepConfig, LockstepPump, is_lockst
 from tablis_teleop.nodes.messaging import publisher, subscribe
 from tablis_teleop.nodes.params import declare_params
 from tablis_teleop.nodes.probe_reflector import ProbeReflector
+from tablis_teleop.nodes.teleop_mode import MODE_QOS, MODE_TOPIC
 from tablis_teleop.wire import from_msg, to_msg
 
 SENSORS_TOPIC = "/slave/sensors"
@@ -117,6 +134,8 @@ class SlaveStabilizerNode(Node):
         subscribe(self, WholeBodyCommand, WHOLE_BODY_TOPIC, self._on_command, qos)
         if c.use_floor_heights:
             subscribe(self, FloorHeights, FLOOR_TOPIC, self._on_floor, qos)
+        self.estop = False
+        subscribe(self, TeleopMode, MODE_TOPIC, self._on_mode, MODE_QOS)
         self.reflector = ProbeReflector(self, "slave", period_ns)
         # The heap built so far (models, IK buffers) never changes: keep it out of the
         # collector's way so a collection does not land in a control cycle.
@@ -131,6 +150,13 @@ class SlaveStabilizerNode(Node):
     def cycles(self) -> int:
         """Cycles run so far."""
         return self.stage.cycles
+
+    def _on_mode(self, msg: TeleopMode) -> None:
+        estop = msg.state == TeleopMode.ESTOP
+        if estop != self.estop:
+            held = "holding the safe posture" if estop else "released, resuming"
+            self.get_logger().warning(f"emergency stop {held} (mode {msg.state})")
+        self.estop = estop
 
     def _on_command(self, msg: WholeBodyCommand) -> None:
         self._received_ns["command"] = wall_ns()
@@ -154,7 +180,7 @@ class SlaveStabilizerNode(Node):
         if command is None or command.stamp_ns != sensors.stamp_ns:
             self.command_misses += 1  # realtime only: lockstep waits for the command of t
         start = time.perf_counter()
-        out = self.stage.cycle(sensors, command, floors)
+        out = self.stage.cycle(sensors, command, floors, self.estop)
         compute_s = time.perf_counter() - start
         for counter, rejection in ((self.rejections, out.command_rejection),
                                    (self.floor_rejections, out.floor_rejection),

@@ -8,7 +8,10 @@ Topics:
     in   /slave/floor_heights          FloorHeights: floor under each slave foot; absent → 0 m
     in   /teleop/mode                  TeleopMode (reliable, transient local): while dual_arm
                                        is on, the grips are coupled at the relative pose they
-                                       had when it came on (task-oriented mode, thesis 6.4)
+                                       had when it came on (task-oriented mode, thesis 6.4);
+                                       while the state is ESTOP the master goes limp but
+                                       damped from the next cycle (no force term, gravity
+                                       compensation, joint limits and damping kept)
     out  /master/joint_torque_command  sensor_msgs/JointState: effort = joint torque (N m),
                                        stamped with the joint state it answers
     out  /master/haptic_state          HapticState: every Eq 5.1 term (every haptic_every cycles;
@@ -139,6 +142,7 @@ class TablisControllerNode(Node):
         self._last_command: np.ndarray | None = None
         self._last_master: MasterState | None = None
         self._dual_arm = False
+        self.estop = False
         self._received_ns = 0
         self.cycles = 0
         self.lockstep = is_lockstep(self)
@@ -178,6 +182,11 @@ class TablisControllerNode(Node):
 
     def _on_mode(self, msg: TeleopMode) -> None:
         self._dual_arm = bool(msg.dual_arm)
+        estop = msg.state == TeleopMode.ESTOP
+        if estop != self.estop:
+            what = "limp but damped" if estop else "released"
+            self.get_logger().warning(f"emergency stop: master {what} (mode {msg.state})")
+        self.estop = estop
 
     def _on_joint_state(self, msg: JointState) -> None:
         self._received_ns = wall_ns()
@@ -223,7 +232,7 @@ class TablisControllerNode(Node):
         except InputRejected as exc:
             rejection = exc
         out = self.stage.cycle(stamp_ns, q, v, cycle.inputs["wrenches"], cycle.inputs["floors"],
-                               self._dual_arm, rejection)  # fmt: skip
+                               self._dual_arm, rejection, self.estop)  # fmt: skip
         for counter, exc in ((self.state_rejections, out.state_rejection),
                              (self.feedback_rejections, out.feedback_rejection),
                              (self.floor_rejections, out.floor_rejection)):  # fmt: skip

@@ -30,6 +30,15 @@ A sample's arrival is the master cycle it was pushed for; its age by the
 stamps (master time − slave stamp: in a lockstep run both sims share one time
 base, so this is the link's delay in sim time) is reported as
 ``HapticState.feedback_age_s`` and does not make it stale.
+
+Emergency stop (:meth:`~HapticController.set_estop`, the teleoperation mode
+ESTOP; ours): the master goes limp but damped. Every force term (f_slave,
+the virtual floor, the foot and grip locks, the workspace walls) and the
+pull to home are off; what stays is the gravity compensation (the device
+carries its own weight, not the operator), the joint-limit push and a joint
+damping ``-D v`` (``estop.damping_ratio_s`` x the continuous torque per
+rad/s), reported in the ``tau_refpos_nm`` slot while the stop is on. The
+floor contacts and odometry keep running, so the stance is known on release.
 """
 
 from __future__ import annotations
@@ -195,6 +204,15 @@ class WorkspaceConfig:
 
 
 @dataclass(frozen=True)
+class EstopConfig:
+    """The master in the emergency stop: limp but damped (module doc; ours)."""
+
+    damping_ratio_s: float = param(
+        0.05, "joint damping, fraction of the continuous torque per rad/s", lo=0.0, hi=10.0
+    )
+
+
+@dataclass(frozen=True)
 class HapticControllerConfig:
     """Every term of Eq 5.1 with the [impl] defaults."""
 
@@ -209,6 +227,7 @@ class HapticControllerConfig:
     workspace: WorkspaceConfig = field(default_factory=WorkspaceConfig)
     thermal: ThermalConfig = field(default_factory=ThermalConfig)
     dual_arm: DualArmCouplingConfig = field(default_factory=DualArmCouplingConfig)
+    estop: EstopConfig = field(default_factory=EstopConfig)
 
 
 @dataclass(frozen=True)
@@ -312,6 +331,7 @@ class HapticController:
         self._ref_kp = rp.stiffness_ratio_per_rad * cont
         self._ref_kd = rp.damping_ratio_s * cont
         self._ref_max = rp.max_torque_ratio * cont
+        self._estop_kd = config.estop.damping_ratio_s * cont
         self._boxes = config.workspace.boxes()
 
     def reconfigure(self, config: HapticControllerConfig) -> None:
@@ -338,6 +358,7 @@ class HapticController:
         self.contacts.reset()
         self.odometry.reset()
         self._lock_offset: Vec | None = None
+        self._estop_on = False
         self.tau_limit_nm = self.master.tau_limit_nm.copy()
         self._last_gravity_nm = np.zeros(self.master.n_joints)
         n_thermal = len(self._thermal_joints)
@@ -379,6 +400,15 @@ class HapticController:
     def set_dual_arm(self, on: bool) -> None:
         """Task-oriented dual-arm mode on/off: couple the grips at their current relative pose."""
         self._dual_arm_on = bool(on)
+
+    def set_estop(self, on: bool) -> None:
+        """Emergency stop on/off: limp but damped while on (module doc)."""
+        self._estop_on = bool(on)
+
+    @property
+    def estop(self) -> bool:
+        """The emergency stop is on."""
+        return self._estop_on
 
     def step(self, t_s: float, dt_s: float, q_rad: Vec, v_radps: Vec) -> HapticOutput:
         """One control cycle at time ``t_s`` (``dt_s`` after the previous one)."""
@@ -514,6 +544,10 @@ class HapticController:
                     w.max_force_n,
                 )
 
+        if self._estop_on:
+            # Limp but damped: nothing pushes the operator, motion is slowed down.
+            wrenches[:] = 0.0
+            tau_ref = -self._estop_kd * v
         per_limb = wrenches.sum(axis=0)
         tau_fb = np.zeros_like(q)
         for i, limb in enumerate(limbs):

@@ -20,6 +20,10 @@ time ``t``:
   loaded ones), the COM where the initial posture has it relative to the
   soles' midpoint, at the last commanded height,
   the pelvis upright, the hands where they were.
+* **ESTOP** (``effective(..., estop=True)``, the teleoperation mode's
+  emergency stop): the same hold, whatever the command's age, counted in
+  ``estop_holds`` (not a stale hold); when the stop is released the robot
+  resumes like after any hold.
 * **RESUMING**: a fresh command after a hold: the output blends from the
   held posture to the live command over ``resume_time_s`` (smoothstep), so
   motion resumes without a jump.
@@ -136,6 +140,7 @@ class CommandGuard:
         self._resume_from: tuple[Vec, Vec, Vec] | None = None
         self._resume_elapsed_s = 0.0
         self.stale_holds = 0
+        self.estop_holds = 0
         self._start_hold(q0, (True, True))
 
     # ------------------------------------------------------------------ validation
@@ -267,7 +272,11 @@ class CommandGuard:
         return state.q, com, np.array([com[0], com[1], self._hold_floor_z])
 
     def effective(
-        self, t_ns: int, dt: float, contacts: tuple[bool, bool] = (True, True)
+        self,
+        t_ns: int,
+        dt: float,
+        contacts: tuple[bool, bool] = (True, True),
+        estop: bool = False,
     ) -> EffectiveCommand:
         """The command to follow at ``t_ns`` (see module docstring).
 
@@ -275,14 +284,18 @@ class CommandGuard:
             t_ns: time of the sensor sample this cycle works on (same clock as the stamps).
             dt: control period (s).
             contacts: measured (left, right) foot contact, to lower only lifted feet.
+            estop: the emergency stop is on: hold, whatever the command.
 
         """
         cmd = self.latest
         age_s = math.inf if cmd is None else (t_ns - cmd.stamp_ns) / NS_PER_S
-        fresh = cmd is not None and age_s <= self.config.command_timeout_s
+        fresh = cmd is not None and age_s <= self.config.command_timeout_s and not estop
         if not fresh:
             if self._mode != StabilizerMode.HOLDING:
-                self.stale_holds += 1
+                if estop:
+                    self.estop_holds += 1
+                else:
+                    self.stale_holds += 1
                 self._start_hold(self._last_output, contacts)
                 self._mode = StabilizerMode.HOLDING
             q, com, zmp = self._hold_step(dt)

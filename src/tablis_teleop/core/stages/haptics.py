@@ -53,8 +53,12 @@ class HapticStage:
         floors: FloorHeights | None = None,
         dual_arm: bool = False,
         state_rejection: InputRejected | None = None,
+        estop: bool = False,
     ) -> HapticStageOutput:
-        """Run the cycle at ``t_ns`` (``state_rejection``: the caller could not read q, v)."""
+        """Run the cycle at ``t_ns`` (``state_rejection``: the caller could not read q, v).
+
+        ``estop``: the teleoperation mode is ESTOP (the master goes limp but damped).
+        """
         t_s = t_ns / NS_PER_S
         feedback_rejection = floor_rejection = None
         if wrenches is not None and wrenches.stamp_ns != self._wrench_stamp_ns:
@@ -70,6 +74,7 @@ class HapticStage:
             except InputRejected as exc:
                 floor_rejection = exc
         self.controller.set_dual_arm(dual_arm)
+        self.controller.set_estop(estop)
         dt_s = cycle_dt_s(t_ns, self.last_ns, self.period_ns, self.max_dt_periods)
         if state_rejection is None:
             try:

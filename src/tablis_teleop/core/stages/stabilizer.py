@@ -7,7 +7,8 @@ makes the robot hold a safe double-support posture), then the stabilizer
 corrects it from the sensor sample. ``floors``: the floor under each sole
 when the graph detects it (a sole on a detected step is a support foot).
 Sensors the stabilizer cannot use repeat the last joint command with the new
-stamp, so the sim always gets the command of its step. Floor heights that are
+stamp, so the sim always gets the command of its step. In the emergency stop
+the guard holds the safe posture whatever the command. Floor heights that are
 not finite or more than ``FLOOR_LIMIT_M`` from 0 are rejected (counted) and
 the last valid ones kept.
 """
@@ -93,15 +94,20 @@ class StabilizerStage:
         sensors: SlaveSensors,
         command: WholeBodyCommand | None = None,
         floors: tuple[float, float] | None = None,
+        estop: bool = False,
     ) -> StabilizerStageOutput:
-        """Run the cycle of ``sensors`` (stamped t), with the command of t when given."""
+        """Run the cycle of ``sensors`` (stamped t), with the command of t when given.
+
+        ``estop``: the teleoperation mode is ESTOP: the guard holds the safe
+        double-support posture (commands are still validated and kept).
+        """
         t_ns = sensors.stamp_ns
         command_rejection = self.accept(command) if command is not None else None
         floor_rejection = self.accept_floors(floors) if floors is not None else None
         dt_s = cycle_dt_s(t_ns, self.last_ns, self.period_ns)
         self.last_ns = t_ns
         contacts = (sensors.left_foot.in_contact, sensors.right_foot.in_contact)
-        effective = self.guard.effective(t_ns, dt_s, contacts)
+        effective = self.guard.effective(t_ns, dt_s, contacts, estop)
         try:
             out = self.stabilizer.step(sensors, effective, dt_s, self.floors_m)
         except InputRejected as exc:

@@ -176,3 +176,26 @@ def test_dual_arm_mode_couples_the_grips_equal_and_opposite():
     ctl.set_dual_arm(False)
     out = ctl.step(3 * DT, DT, q_moved, zero)
     assert np.allclose(out.haptic.limbs[lh].f_friction, 0.0)
+
+
+def test_estop_drops_every_force_term_keeps_weight_limits_and_damps():
+    ctl = HapticController(MASTER)
+    q = MASTER.q_home_rad.copy()
+    q[TABLIS.joint_names.index("left_knee_pitch")] -= 0.05  # the pedal sinks into the floor
+    v = np.full(27, 0.2)
+    ctl.set_slave_wrenches(_wrenches(0.0, [(0.0, 0.0, 30.0)] * 4), arrival_s=0.0)
+    live = ctl.step(0.0, DT, q, v)
+    assert np.abs(live.wrenches).max() > 1.0
+    ctl.set_estop(True)
+    stopped = ctl.step(DT, DT, q, v)
+    assert np.abs(stopped.wrenches).max() == 0.0
+    assert np.abs(stopped.haptic.tau_feedback_nm).max() == 0.0
+    kd = ctl.config.estop.damping_ratio_s * MASTER.tau_continuous_nm
+    np.testing.assert_allclose(stopped.haptic.tau_refpos_nm, -kd * v)
+    np.testing.assert_allclose(stopped.haptic.tau_gcomp_nm, live.haptic.tau_gcomp_nm)
+    h = stopped.haptic
+    limit = MASTER.tau_limit_nm
+    total = np.clip(h.tau_gcomp_nm + h.tau_jlimit_nm - kd * v, -limit, limit)
+    np.testing.assert_allclose(stopped.tau_total_nm, total)
+    ctl.set_estop(False)
+    assert np.abs(ctl.step(2 * DT, DT, q, v).wrenches).max() > 1.0

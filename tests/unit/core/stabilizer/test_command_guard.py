@@ -192,3 +192,24 @@ def test_before_any_command_the_initial_posture_is_held(robot):
     assert effective.mode == StabilizerMode.HOLDING
     assert guard.stale_holds == 0
     assert np.abs(effective.q[7:] - robot.q_initial[7:]).max() < 1e-3
+
+
+def test_estop_holds_whatever_the_command_and_is_not_a_stale_hold(robot):
+    guard = CommandGuard(robot, CommandGuardConfig(resume_time_s=0.0, command_timeout_s=0.1))
+    q_lifted = lifted_posture(robot)
+    guard.accept(make_command(robot, stamp_ns=0, q=q_lifted))
+    assert guard.effective(0, DT).mode == StabilizerMode.ACTIVE
+    t = 0
+    for _ in range(3000):  # fresh commands every cycle, the stop on
+        t += 2 * MS
+        guard.accept(make_command(robot, stamp_ns=t, q=q_lifted))
+        effective = guard.effective(t, DT, contacts=(False, True), estop=True)
+        assert effective.mode == StabilizerMode.HOLDING and effective.source is None
+    assert (guard.estop_holds, guard.stale_holds) == (1, 0)
+    posture = targets_from_posture(robot, effective.q)  # the same safe posture as a stale hold
+    assert posture.left_foot.position_m[2] == pytest.approx(
+        posture.right_foot.position_m[2], abs=2e-3
+    )
+    t += 2 * MS
+    guard.accept(make_command(robot, stamp_ns=t, q=q_lifted))
+    assert guard.effective(t, DT).mode == StabilizerMode.ACTIVE  # released: the command again
