@@ -23,6 +23,31 @@ _domain = (int(os.environ["TABLIS_TEST_DOMAIN_ID"]) - 1 + _offset) % _LAST_SHARE
 os.environ["ROS_DOMAIN_ID"] = str(_domain)
 
 
+# The longest test files (the suite's --durations, a few minutes each on 2 cores), longest
+# first: with several workers they start at once and the short tests fill in around them.
+LONGEST_FIRST = (
+    "test_bilateral.py",
+    "test_bilateral_outage.py",
+    "test_bilateral_unknown_step.py",
+    "test_bilateral_contact.py",
+    "test_unilateral.py",
+    "test_bilateral_trust.py",
+    "test_bilateral_kill.py",
+    "test_bilateral_housework.py",
+    "test_bilateral_carry.py",
+    "test_unilateral_bad_input.py",
+    "test_reproducible.py",
+    "test_slave_scenarios.py",
+)
+
+
 def pytest_collection_modifyitems(config, items):
-    """Graph runs first: with several workers the long ones start early and the short fill in."""
-    items.sort(key=lambda item: item.get_closest_marker("slow") is None)
+    """Long tests first, then the other graph runs, then the rest (see LONGEST_FIRST)."""
+
+    def rank(item) -> tuple[int, int]:
+        name = item.path.name
+        if name in LONGEST_FIRST:
+            return 0, LONGEST_FIRST.index(name)
+        return (1, 0) if item.get_closest_marker("slow") else (2, 0)
+
+    items.sort(key=rank)
