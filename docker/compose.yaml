@@ -1,5 +1,6 @@
 # Two containers standing in for the operator's PC (master) and the robot's
 # PC (slave), on their own bridge network with the graph's host addresses.
+#   ./bringup_scripts/teleop keygen link.key     # once: the link key both sides share
 #   docker compose -f docker/compose.yaml up --build
 #   TABLIS_GRAPH=delay_probe TABLIS_LINK=interference docker compose -f docker/compose.yaml up
 name: tablis-teleop
@@ -10,6 +11,7 @@ x-common: &common
     dockerfile: docker/Dockerfile
   image: tablis-teleop:latest
   cap_add: [NET_ADMIN]          # tc netem in the entry point
+  secrets: [link_key]           # /run/secrets/link_key (entrypoint.sh: --key)
   volumes:
     - bags:/bags
   environment: &env
@@ -46,3 +48,7 @@ networks:
 
 volumes:
   bags: {}
+
+secrets:
+  link_key:
+    file: ${TABLIS_KEY_FILE:-../link.key}

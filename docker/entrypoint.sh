@@ -11,6 +11,7 @@
 #   TABLIS_NETEM_IFACE  interface for the profile                            [eth0]
 #   TABLIS_RECORD       bag name under /bags (empty: no recording)
 #   TABLIS_DURATION     run length in s (empty: until stopped)
+#   TABLIS_KEY          the link key both containers share (teleop keygen)   [/run/secrets/link_key]
 #   ROS_DOMAIN_ID       DDS domain                                           [0]
 # Extra arguments are passed to `teleop run`.
 set -euo pipefail
@@ -21,7 +22,8 @@ cd /opt/tablis
 GRAPH="${TABLIS_GRAPH:-delay_probe}"
 ARGS=(run --graph "$GRAPH" --only-host "$TABLIS_HOST"
       --address "master=${TABLIS_MASTER_ADDR:-10.231.0.1}"
-      --address "slave=${TABLIS_SLAVE_ADDR:-10.231.0.2}")
+      --address "slave=${TABLIS_SLAVE_ADDR:-10.231.0.2}"
+      --key "${TABLIS_KEY:-/run/secrets/link_key}")
 if [[ -n "${TABLIS_RECORD:-}" ]]; then ARGS+=(--record "/bags/${TABLIS_RECORD}-${TABLIS_HOST}"); fi
 if [[ -n "${TABLIS_DURATION:-}" ]]; then ARGS+=(--duration "$TABLIS_DURATION"); fi
 

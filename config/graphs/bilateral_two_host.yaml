@@ -33,6 +33,36 @@ link: {profile: nominal}
 # (before its publisher exists) is watched at once and recorded as soon as
 # its publisher, one of the host's recorded nodes, shows up.
 nodes:
+  # The trust boundary: every other node discovers only its own host; each
+  # host's gateway is its one participant on the link and forwards exactly
+  # these topics, signed with the link key (nodes/link_gateway.py; QoS classes
+  # there). A process elsewhere on the network reaches no robot topic.
+  - name: slave_gateway
+    executable: tablis_teleop.nodes.link_gateway
+    host: slave
+    params:
+      host: slave
+      peer: master
+      send: ["/slave/limb_wrenches tablis_interfaces/msg/LimbWrenches link",
+             "/slave/floor_heights tablis_interfaces/msg/FloorHeights link",
+             "/slave/clock rosgraph_msgs/msg/Clock pace",
+             "/teleop/mode tablis_interfaces/msg/TeleopMode mode",
+             "/delay/probe/slave/back tablis_interfaces/msg/DelayProbe probe"]
+      receive: ["/master/state tablis_interfaces/msg/MasterState link",
+                "/delay/probe/slave/out tablis_interfaces/msg/DelayProbe probe"]
+  - name: master_gateway
+    executable: tablis_teleop.nodes.link_gateway
+    host: master
+    params:
+      host: master
+      peer: slave
+      send: ["/master/state tablis_interfaces/msg/MasterState link",
+             "/delay/probe/slave/out tablis_interfaces/msg/DelayProbe probe"]
+      receive: ["/slave/limb_wrenches tablis_interfaces/msg/LimbWrenches link",
+                "/slave/floor_heights tablis_interfaces/msg/FloorHeights link",
+                "/slave/clock rosgraph_msgs/msg/Clock pace",
+                "/teleop/mode tablis_interfaces/msg/TeleopMode mode",
+                "/delay/probe/slave/back tablis_interfaces/msg/DelayProbe probe"]
   # Slave first: its sim owns the clock the master paces itself on.
   - name: humanoid_sim
     executable: sim.nodes.humanoid_sim

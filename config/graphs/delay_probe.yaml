@@ -11,6 +11,23 @@ hosts:
   slave: {address: 10.231.0.2/24}
 link: {profile: nominal}
 nodes:
+  # The trust boundary (as in bilateral_two_host): only the probes cross, signed.
+  - name: slave_gateway
+    executable: tablis_teleop.nodes.link_gateway
+    host: slave
+    params:
+      host: slave
+      peer: master
+      send: ["/delay/probe/slave/back tablis_interfaces/msg/DelayProbe probe"]
+      receive: ["/delay/probe/slave/out tablis_interfaces/msg/DelayProbe probe"]
+  - name: master_gateway
+    executable: tablis_teleop.nodes.link_gateway
+    host: master
+    params:
+      host: master
+      peer: slave
+      send: ["/delay/probe/slave/out tablis_interfaces/msg/DelayProbe probe"]
+      receive: ["/delay/probe/slave/back tablis_interfaces/msg/DelayProbe probe"]
   - name: master_reflector
     executable: tablis_teleop.nodes.delay_prober
     host: master

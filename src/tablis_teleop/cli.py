@@ -6,6 +6,7 @@
     teleop analyze BAG [--out DIR]       # metrics.json + figures + report.html
     teleop bench NAME [ARGS...]          # tablis_teleop.benchmarks.NAME
     teleop graphs                        # list the graphs in config/graphs
+    teleop keygen PATH                   # a new link key (mode 0600) for two-host runs
 
 Exit codes: 0 ok, 1 a node failed / not ready, 2 bad configuration or usage.
 """
@@ -53,6 +54,12 @@ def _add_run_args(p: argparse.ArgumentParser) -> None:
         help="real address of a graph host (with --only-host)",
     )
     p.add_argument(
+        "--key",
+        type=Path,
+        help="link key file of a two-host graph (teleop keygen); needed with --only-host, "
+        "default for emulated hosts: a new key per run",
+    )
+    p.add_argument(
         "--peer-timeout",
         type=float,
         default=30.0,
@@ -68,7 +75,7 @@ def _options(args: argparse.Namespace):
         graph=args.graph, link=args.link, duration_s=args.duration_s, record=args.record,
         sets=tuple(args.sets), robot=args.robot, scenario=args.scenario, domain_id=args.domain_id,
         readiness_timeout_s=args.readiness_timeout_s, seed=args.seed, only_host=args.only_host,
-        addresses=tuple(args.addresses), peer_timeout_s=args.peer_timeout_s,
+        addresses=tuple(args.addresses), peer_timeout_s=args.peer_timeout_s, key=args.key,
     )  # fmt: skip
 
 
@@ -137,6 +144,15 @@ def cmd_graphs(_args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_keygen(args: argparse.Namespace) -> int:
+    """``teleop keygen PATH``: a new link key; prints its fingerprint, never the key."""
+    from tablis_teleop.link_key import write_new_key
+
+    fingerprint = write_new_key(args.path)
+    print(f"wrote a new link key to {args.path} (mode 0600), fingerprint {fingerprint}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argparse tree of ``teleop``."""
     parser = argparse.ArgumentParser(prog="teleop", description=__doc__.split("\n\n")[0])
@@ -174,6 +190,9 @@ def build_parser() -> argparse.ArgumentParser:
     mode.set_defaults(func=mode_request.main)
     graphs = sub.add_parser("graphs", help="list graphs")
     graphs.set_defaults(func=cmd_graphs)
+    keygen = sub.add_parser("keygen", help="write a new link key (32 bytes, mode 0600)")
+    keygen.add_argument("path", type=Path, help="key file to create (must not exist)")
+    keygen.set_defaults(func=cmd_keygen)
     return parser
 
 

@@ -48,7 +48,8 @@ def seed_with_stall(profile_name: str, begin_s: float, end_s: float, min_ms: flo
     Interference stalls are rare (thesis: sporadic), so a short run sees one
     only if the seeded schedule puts it there. Times are the link's: sim
     seconds of the run for a link in sim time (the bilateral graphs), wall
-    seconds since the emulator started for a realtime graph. Seed 0 when the
+    seconds since the graph became ready for a realtime graph (the run arms
+    the emulator's schedule then). Seed 0 when the
     profile has no stalls.
     """
     profile = load_profile(CONFIG_DIR / "netem" / f"{profile_name}.yaml")

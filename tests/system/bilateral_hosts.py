@@ -7,7 +7,7 @@ import signal
 import subprocess
 import time
 
-from system_helpers import TELEOP, OutputReader, teleop_env
+from system_helpers import TELEOP, OutputReader, shared_link_key, teleop_env
 
 from tablis_teleop.orchestrator.netns import EmulatedHosts
 
@@ -28,7 +28,7 @@ def start_host(net: EmulatedHosts, host: str, *args: str) -> OutputReader:
     proc = subprocess.Popen(
         [*net.exec_prefix(host), str(TELEOP), "run", "--graph", "bilateral_two_host",
          "--only-host", host, "--duration", "0", "--readiness-timeout", "300",
-         "--peer-timeout", "300", *SETS, *args],
+         "--peer-timeout", "300", "--key", str(shared_link_key()), *SETS, *args],
         env=teleop_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
         stdin=subprocess.DEVNULL,
     )  # fmt: skip

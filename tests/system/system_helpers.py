@@ -25,6 +25,16 @@ def teleop_env(**extra: str) -> dict[str, str]:
     return env
 
 
+def shared_link_key() -> Path:
+    """One link key file for this test process: both hosts of a per-host run must share it."""
+    from tablis_teleop.link_key import write_new_key
+
+    path = Path(os.environ.get("TMPDIR", "/tmp")) / f"tablis-test-link-{os.getpid()}.key"
+    if not path.exists():
+        write_new_key(path)
+    return path
+
+
 def run_teleop(*args: str, timeout_s: float = 120.0, **env: str) -> subprocess.CompletedProcess:
     """Run teleop to completion, capturing its output."""
     return subprocess.run(

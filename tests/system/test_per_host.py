@@ -7,10 +7,11 @@ import shutil
 import subprocess
 
 import pytest
-from system_helpers import TELEOP, requires_root, teleop_env
+from system_helpers import TELEOP, requires_root, shared_link_key, teleop_env
 
 from tablis_teleop.analysis.delay import load_delay_samples
 from tablis_teleop.core.network.profiles import load_profile
+from tablis_teleop.link_key import read_key, write_new_key
 from tablis_teleop.orchestrator.graph import CONFIG_DIR
 from tablis_teleop.orchestrator.netns import EmulatedHosts
 from tablis_teleop.orchestrator.peers import interfaces_share_dir
@@ -21,10 +22,11 @@ pytestmark = [pytest.mark.slow, pytest.mark.netns, pytest.mark.wallclock, requir
 HOSTS = {"master": "10.231.0.1/24", "slave": "10.231.0.2/24"}
 
 
-def _start(net, host, *args, **env):
+def _start(net, host, *args, key=None, **env):
+    key = key or shared_link_key()
     return subprocess.Popen(
         [*net.exec_prefix(host), str(TELEOP), "run", "--graph", "delay_probe", "--only-host", host,
-         *args],
+         "--key", str(key), *args],
         env=teleop_env(**env), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
     )  # fmt: skip
 
@@ -69,6 +71,22 @@ def test_interface_mismatch_is_reported_before_start(tmp_path):
         assert "message definitions differ" in out
         assert "tablis_interfaces/msg/WholeBodyTargets: definitions differ" in out
         assert "graph 'delay_probe' ready" not in out  # no node was started
+
+
+def test_hosts_with_different_link_keys_refuse_each_other_before_start(tmp_path):
+    keys = tmp_path / "a.key", tmp_path / "b.key"
+    fingerprints = [write_new_key(k) for k in keys]
+    with EmulatedHosts("ph4", HOSTS, None, seed=0) as net:
+        slave = _start(net, "slave", "--duration", "5", key=keys[1])
+        master = _start(net, "master", "--duration", "5", key=keys[0])
+        out_m, _ = master.communicate(timeout=90)
+        out_s, _ = slave.communicate(timeout=90)
+    for code, out in ((master.returncode, out_m), (slave.returncode, out_s)):
+        assert code == 2, out
+        assert "the hosts have different link keys" in out
+        assert all(f in out for f in fingerprints)
+        assert "graph 'delay_probe' ready" not in out  # no node was started
+        assert read_key(keys[0]).hex() not in out and read_key(keys[1]).hex() not in out
 
 
 def test_unreachable_peer_stops_with_a_clear_message():

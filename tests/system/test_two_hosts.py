@@ -56,17 +56,24 @@ def test_loaded_link_raises_slave_delay_only_while_loaded(tmp_path):
 
 
 def test_interference_shows_stalls_of_100_ms(tmp_path):
-    seed = seed_with_stall("interference", 10.0, 18.0)
-    stalls = scheduled_stalls("interference", seed, 18.0)
-    longest_ms = max(ms for t, ms in stalls if 10.0 <= t < 18.0)
+    # Stalls count from readiness (the run arms the link's schedule then), so a stall
+    # 2-12 s into the schedule falls inside the 14 s of probing.
+    seed = seed_with_stall("interference", 2.0, 12.0)
+    stalls = scheduled_stalls("interference", seed, 12.0)
+    longest_ms = max(ms for t, ms in stalls if 2.0 <= t < 12.0)
     assert longest_ms >= 100.0
+    longest_in_run_ms = max(ms for t, ms in scheduled_stalls("interference", seed, 16.0))
     samples, _ = _run(tmp_path, "interference", 14, seed=seed)
-    rtt_ms = samples["slave"].rtt_s * 1e3
-    assert rtt_ms.max() >= 100.0, samples["slave"].summary()
+    slave = samples["slave"]
+    # The first probe through the two gateways pays their first-sample costs (one
+    # round trip of ~0.3 s once, then a few ms): left out of the bound below.
+    rtt_ms = slave.rtt_s[slave.t_s >= slave.t_s[0] + 0.5] * 1e3
+    assert rtt_ms.max() >= 100.0, slave.summary()
     # The stall's sawtooth: the probes queued behind it (100 Hz) come back with
     # delays falling ~10 ms apart from the stall length down.
     assert np.sum(rtt_ms >= 0.5 * longest_ms) >= 4
-    assert rtt_ms.max() < longest_ms + 150.0  # a stall plus host noise, not a second one
+    # A stall plus host noise, never more than the run's longest stall and that noise.
+    assert rtt_ms.max() < longest_in_run_ms + 150.0
     master_ms = samples["master"].rtt_s * 1e3
     assert np.mean(master_ms >= 100.0) < 0.005  # the master segment never crosses the link
 

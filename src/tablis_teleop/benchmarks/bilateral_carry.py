@@ -300,8 +300,10 @@ def run_carry_graph(mode: str, graph: str, out: Path, distance_m: float, link: s
             name = _slave_netns(run, 300.0)
             prefix = ["ip", "netns", "exec", name] if name else []
             # As the orchestrator sets its nodes inside the namespaces (run._base_env): the
-            # namespace holds only the emulated link, discovery must reach the slave's nodes.
-            env.update(ROS_AUTOMATIC_DISCOVERY_RANGE="SUBNET", FASTDDS_BUILTIN_TRANSPORTS="UDPv4")
+            # service is on the slave host, reached on that host only.
+            env.update(
+                ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", FASTDDS_BUILTIN_TRANSPORTS="UDPv4"
+            )
         requester = subprocess.Popen(
             [*prefix, str(TELEOP), "mode", "DUAL_ARM", "--at-s", str(MODE_AT_S),
              "--timeout-s", str(timeout_s), "--clock-topic", clock],

@@ -6,12 +6,14 @@ changes (``{"monitor": {"nodes": [...], "outputs_seen": [...]}}``), which the
 orchestrator reads to decide when the graph is ready (plus ``sim_time_s``
 from ``/clock`` in lockstep runs, where the duration counts sim time). With ``bag_path`` set
 it subscribes (serialized, best effort) to every topic that a node of
-``record_nodes`` publishes (all topics when empty) and writes a rosbag2 MCAP
+``record_nodes`` publishes (all topics when empty), except ``skip_topics``
+(in a two-host graph: what the link gateway brings from the other host, which
+that host's bag has), and writes a rosbag2 MCAP
 bag; ``recording_stats.json`` beside it has per-topic received and
 DDS-reported lost counts.
 
 Parameters: expected_outputs (topics whose first message is reported),
-bag_path, record_nodes, report_period_s. Wall clock only. Messages are
+bag_path, record_nodes, skip_topics, report_period_s. Wall clock only. Messages are
 served in 10 ms batches (``EXECUTOR_BATCH_S``): a recorder needs no lower
 latency, and one wake-up per batch costs far less CPU than one per message.
 
@@ -50,6 +52,7 @@ class GraphMonitorConfig:
     expected_outputs: tuple[str, ...] = param((), "topics whose first message is reported")
     bag_path: str = param("", "rosbag2 directory to write; empty: do not record")
     record_nodes: tuple[str, ...] = param((), "record only topics published by these nodes")
+    skip_topics: tuple[str, ...] = param((), "never record these (another host's bag has them)")
     report_period_s: float = param(0.25, "discovery poll period (s)", lo=0.05, hi=10.0)
 
 
@@ -86,7 +89,7 @@ class GraphMonitor(Node):
         self._timer = self.create_timer(self.config.report_period_s, self._poll)
 
     def _wanted(self, topic: str) -> bool:
-        if topic in _NEVER_RECORDED:
+        if topic in _NEVER_RECORDED or topic in self.config.skip_topics:
             return False
         if not self.config.record_nodes:
             return True

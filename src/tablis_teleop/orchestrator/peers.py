@@ -3,10 +3,11 @@
 When a graph runs split across two machines (``teleop run --only-host H``),
 each side's orchestrator first exchanges a small JSON hello over UDP with the
 other side (port ``HANDSHAKE_PORT`` on the graph's host addresses): host name,
-graph name and the RIHS01 type hash of every ``tablis_interfaces`` message and
-service. A peer that does not answer within the timeout, a peer running
-another graph or a peer whose message definitions differ stops the run with
-a readable message before any node starts. The responder keeps answering
+graph name, the RIHS01 type hash of every ``tablis_interfaces`` message and
+service, and the fingerprint of its link key. A peer that does not answer
+within the timeout, a peer running another graph, a peer whose message
+definitions differ or one with another link key stops the run with a
+readable message before any node starts. The responder keeps answering
 during the run, so a restarted peer can meet us again.
 """
 
@@ -78,11 +79,13 @@ class Hello:
     host: str
     graph: str
     hashes: dict[str, str]
+    key_fingerprint: str = ""  # the link key's public name ("" when the graph has no gateway)
 
     def encode(self, reply: bool) -> bytes:
         """UDP payload; ``reply`` marks an answer (which is not answered again)."""
         return json.dumps({"tablis_hello": 1, "reply": reply, "host": self.host,
-                           "graph": self.graph, "hashes": self.hashes}).encode()  # fmt: skip
+                           "graph": self.graph, "hashes": self.hashes,
+                           "key": self.key_fingerprint}).encode()  # fmt: skip
 
     @staticmethod
     def decode(data: bytes) -> tuple[Hello, bool] | None:
@@ -91,7 +94,8 @@ class Hello:
             d = json.loads(data.decode())
             if d.get("tablis_hello") != 1:
                 return None
-            return Hello(str(d["host"]), str(d["graph"]), dict(d["hashes"])), bool(d["reply"])
+            hello = Hello(str(d["host"]), str(d["graph"]), dict(d["hashes"]), str(d.get("key", "")))
+            return hello, bool(d["reply"])
         except (ValueError, KeyError, TypeError, AttributeError):
             return None
 
@@ -162,6 +166,12 @@ class PeerHandshake:
                             f"expected {expected_host!r}")  # fmt: skip
         if peer.graph != self.me.graph:
             raise PeerError(f"peer runs graph {peer.graph!r}, this side {self.me.graph!r}")
+        if peer.key_fingerprint != self.me.key_fingerprint:
+            theirs, ours = peer.key_fingerprint or "(none)", self.me.key_fingerprint or "(none)"
+            raise PeerError(
+                f"the hosts have different link keys: {peer.host} uses key {theirs}, this "
+                f"host {ours}; give both the same --key file (teleop keygen)"
+            )
         differences = diff_hashes(self.me.hashes, peer.hashes)
         if differences:
             raise PeerError("message definitions differ between the hosts (rebuild both with "

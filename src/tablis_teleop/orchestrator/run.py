@@ -24,6 +24,16 @@ published, runs for the duration (or until Ctrl-C / a node fails), and stops
 the whole tree. In lockstep graphs the duration is sim time, counted on the
 host whose clock advanced least since the graph became ready; every node and
 monitor of a host with a ``clock_topic`` is remapped to it (:mod:`.graph`).
+Trust boundary. In a two-host graph every node discovers only its own host
+(``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` in its namespace, or on its
+machine); each host's ``link_gateway`` node is the one process with a DDS
+participant on the link, and what crosses it is signed with the link key
+(:mod:`tablis_teleop.nodes.link_gateway`). The key is ``--key FILE``
+(``teleop keygen``; needed for a per-host run, where both machines must hold
+the same file); an emulated two-host run without ``--key`` writes a fresh one
+into its run directory (mode 0600). The run prints the key's fingerprint,
+never the key.
+
 Exit code: 0 when no node failed, 1 when one did (or the graph
 never became ready), 2 for a configuration error found before starting.
 """
@@ -66,6 +76,8 @@ from tablis_teleop.orchestrator.params import (
 from tablis_teleop.orchestrator.supervisor import LogSink, ManagedProcess, stop_all
 
 MONITOR_MODULE = "tablis_teleop.nodes.graph_monitor"
+GATEWAY_MODULE = "tablis_teleop.nodes.link_gateway"
+RUN_KEY_NAME = "link.key"  # the per-run key of an emulated two-host run without --key
 # Environment variables that could widen discovery or change the middleware.
 _SCRUBBED_ENV = ("ROS_STATIC_PEERS", "ROS_LOCALHOST_ONLY", "RMW_IMPLEMENTATION",
                  "FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE",
@@ -90,6 +102,7 @@ class RunOptions:
     only_host: str | None = None
     addresses: tuple[str, ...] = ()  # "host=IPv4" overrides for --only-host
     peer_timeout_s: float = 30.0
+    key: Path | None = None  # link key file (teleop keygen)
 
 
 @dataclass
@@ -122,6 +135,8 @@ class Plan:
     link_time: str = "none"  # sim | wall | none (module doc)
     monitors: list[ProcessPlan] = field(default_factory=list)
     nodes: list[ProcessPlan] = field(default_factory=list)
+    key_path: Path | None = None  # the link key the gateways use
+    key_fingerprint: str | None = None  # None: a per-run key, written by execute()
 
     @property
     def duration_s(self) -> float:
@@ -153,6 +168,7 @@ class Plan:
             "only_host": self.options.only_host,
             "robot": self.options.robot or self.graph.robot, "scenario": self.options.scenario,
             "hosts": hosts, "link": link,
+            "link_key": str(self.key_path) if self.key_path else None,
             "processes": [
                 {"name": p.name, "host": p.host, "module": p.module, "node": p.fqn,
                  "env": {k: v for k, v in sorted(p.env.items()) if k in _plan_env_keys(p)},
@@ -236,14 +252,31 @@ def _base_env(graph: Graph, domain_id: int, run_dir: Path) -> dict[str, str]:
         "OPENBLAS_NUM_THREADS": "1",
         "MKL_NUM_THREADS": "1",
     })  # fmt: skip
+    # Every node discovers its own host only (in a two-host graph the gateways
+    # carry what crosses: module doc). Between emulated hosts shared memory stays
+    # off: it is one machine's, and must not join what the namespaces separate.
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     if graph.multi_host:
-        # Inside the namespaces discovery must cross the emulated link, and
-        # shared memory must not: it would bypass the link between "hosts".
-        env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SUBNET"
         env["FASTDDS_BUILTIN_TRANSPORTS"] = "UDPv4"
-    else:
-        env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     return env
+
+
+def _link_key(graph: Graph, options: RunOptions, run_dir: Path) -> tuple[Path | None, str | None]:
+    """(key file, fingerprint) of the gateways; fingerprint None: execute() writes a new key."""
+    if not any(n.executable == GATEWAY_MODULE for n in graph.nodes):
+        return None, None
+    if options.key is not None:
+        from tablis_teleop.core.network.signing import key_fingerprint
+        from tablis_teleop.link_key import read_key
+
+        return options.key.resolve(), key_fingerprint(read_key(options.key))
+    if options.only_host is not None:
+        reason = (
+            "a per-host run needs the link key both machines share: "
+            "teleop keygen FILE, copy FILE to the other machine, --key FILE"
+        )
+        raise ConfigError("command line", "--key", None, reason)
+    return run_dir / RUN_KEY_NAME, None
 
 
 def make_plan(options: RunOptions) -> Plan:
@@ -284,11 +317,13 @@ def make_plan(options: RunOptions) -> Plan:
     run_dir = options.run_dir or REPO_ROOT / "runs" / f"{stamp}-{graph.name}-{os.getpid()}"
     base_env = _base_env(graph, domain_id, run_dir)
     addresses = _host_addresses(graph, options)
+    key_path, fingerprint = _link_key(graph, options, run_dir)
+    gateway_env = {"TABLIS_LINK_DISCOVERY_RANGE": "SUBNET"}  # across the emulated link
     if options.only_host is not None:
-        # Real network: discovery only on this machine and, by unicast, the peer.
+        # Real network: the gateway finds its peer by unicast, nothing else leaves the machine.
         peer = next(h for h in graph.host_names() if h != options.only_host)
-        base_env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-        base_env["ROS_STATIC_PEERS"] = addresses[peer].split("/")[0]
+        gateway_env = {"TABLIS_LINK_DISCOVERY_RANGE": "LOCALHOST",
+                       "TABLIS_LINK_STATIC_PEERS": addresses[peer].split("/")[0]}  # fmt: skip
     if profile is None:
         link_time = "none"
     elif graph.clock != "lockstep":
@@ -297,16 +332,22 @@ def make_plan(options: RunOptions) -> Plan:
         link_time = "wall" if options.only_host is not None else "sim"
     if options.only_host is not None:
         profile, profile_path = None, None
-    plan = Plan(graph, options, run_dir, domain_id, profile, profile_path, addresses, link_time)
+    plan = Plan(graph, options, run_dir, domain_id, profile, profile_path, addresses, link_time,
+                key_path=key_path, key_fingerprint=fingerprint)  # fmt: skip
     hosts_here = [options.only_host] if options.only_host else list(graph.host_names())
     for node in graph.nodes:
         if node.host not in hosts_here:
             continue
         robot = options.robot or graph.robot
         run_values = link_values(config_class(node), link_time, profile_path, options.seed)
+        if node.executable == GATEWAY_MODULE:
+            run_values = {**run_values, "key_file": str(key_path)}
         params = resolve_params(graph, node, robot, options.scenario, options.sets, run_values)
         env = dict(base_env) | dict(node.env)
         env["_GRAPH_ENV_KEYS"] = ",".join(node.env)
+        if node.executable == GATEWAY_MODULE:
+            env |= gateway_env
+            env["_GRAPH_ENV_KEYS"] = ",".join([*node.env, *gateway_env])
         plan.nodes.append(ProcessPlan(
             node.name, node.host, node.executable, node.fqn, params,
             host_remaps(graph, node.host, node.remaps), env, node.restart, node.outputs,
@@ -321,6 +362,13 @@ def make_plan(options: RunOptions) -> Plan:
             monitor_params["bag_path"] = str(options.record / host)
             if graph.multi_host:
                 monitor_params["record_nodes"] = [n.fqn for n in on_host]
+                # What a gateway brings from the other host is in that host's bag.
+                gateways = [n for n in on_host if n.executable == GATEWAY_MODULE]
+                received = [
+                    str(e).split()[0] for n in gateways for e in n.params.get("receive", ())
+                ]
+                if received:
+                    monitor_params["skip_topics"] = received
         name = f"graph_monitor_{host}"
         plan.monitors.append(ProcessPlan(
             name, host, MONITOR_MODULE, f"/{name}", monitor_params, host_remaps(graph, host, {}),
@@ -385,6 +433,15 @@ def execute(plan: Plan, stream: Any = None) -> int:
     sink = LogSink(plan.run_dir / "logs", stream)
     plan.run_dir.mkdir(parents=True, exist_ok=True)
     (plan.run_dir / "plan.yaml").write_text(yaml.safe_dump(plan.to_dict(), sort_keys=False))
+    if plan.key_path is not None:
+        if plan.key_fingerprint is None:
+            from tablis_teleop.link_key import write_new_key
+
+            plan.key_path.unlink(missing_ok=True)  # a reused run directory's old key
+            plan.key_fingerprint = write_new_key(plan.key_path)
+            sink.info(f"link key: a new one for this run, fingerprint {plan.key_fingerprint}")
+        else:
+            sink.info(f"link key: {plan.key_path}, fingerprint {plan.key_fingerprint}")
     if plan.options.record is not None:
         if plan.options.record.exists():
             sink.info(f"error: {plan.options.record} already exists; choose a new bag path")
@@ -415,11 +472,11 @@ def execute(plan: Plan, stream: Any = None) -> int:
                     + f"; link profile {plan.profile.name!r} applied by "
                     + LINK_APPLIED_BY[plan.link_time])  # fmt: skip
                 on_ready = None
-                if emulated.outages:
-                    # Outages count from readiness, not from the emulator's start (nodes up).
+                if emulated.outages or emulated.spikes.active:
+                    # Outages and stalls count from readiness, not from the emulator's start.
                     def on_ready(net=net) -> None:
                         armed = net.arm_link_schedule()
-                        sink.info(f"link outages armed at readiness: {armed['outages']} "
+                        sink.info(f"link schedule armed at readiness; outages {armed['outages']} "
                                   "(emulator s)")  # fmt: skip
 
                 code = _run_processes(plan, sink, {h: net.exec_prefix(h) for h in hosts},
@@ -450,7 +507,7 @@ def _run_one_host(plan: Plan, sink: LogSink, stop_requested: list[str]) -> int:
     peer_host = next(h for h in plan.host_addresses if h != host)
     own_ip = plan.host_addresses[host].split("/")[0]
     peer_ip = plan.host_addresses[peer_host].split("/")[0]
-    me = Hello(host, plan.graph.name, interface_hashes())
+    me = Hello(host, plan.graph.name, interface_hashes(), plan.key_fingerprint or "")
     try:
         handshake = PeerHandshake(me, own_ip, peer_ip)
     except PeerError as exc:

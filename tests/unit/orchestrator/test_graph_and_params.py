@@ -5,9 +5,10 @@ import textwrap
 import pytest
 
 from tablis_teleop.core.errors import ConfigError
+from tablis_teleop.link_key import write_new_key
 from tablis_teleop.orchestrator.graph import available_graphs, load_graph
 from tablis_teleop.orchestrator.params import parse_set, resolve_params
-from tablis_teleop.orchestrator.run import RunOptions, make_plan
+from tablis_teleop.orchestrator.run import GATEWAY_MODULE, RUN_KEY_NAME, RunOptions, make_plan
 
 PROBER = "tablis_teleop.nodes.delay_prober"
 
@@ -141,9 +142,37 @@ def test_two_host_plan_isolates_dds():
     assert plan.profile.name == "interference"
     for p in plan.nodes:
         assert p.env["FASTDDS_BUILTIN_TRANSPORTS"] == "UDPv4"  # no shared memory across hosts
-        assert p.env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "SUBNET"  # inside the namespaces only
+        # Every node stays on its host; only the gateways' link side crosses.
+        assert p.env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
+        gateway = p.module == GATEWAY_MODULE
+        assert (p.env.get("TABLIS_LINK_DISCOVERY_RANGE") == "SUBNET") == gateway, p.name
+        if gateway:
+            assert p.params["key_file"] == str(plan.run_dir / RUN_KEY_NAME)
+    assert {p.name for p in plan.nodes if p.module == GATEWAY_MODULE} == {
+        "master_gateway",
+        "slave_gateway",
+    }
     local = make_plan(RunOptions(graph="delay_probe_local"))
     assert all(p.env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST" for p in local.nodes)
+
+
+def test_link_key_of_two_host_runs(tmp_path):
+    # A per-host run must be given the key both machines share, and names the peer for
+    # the gateway's unicast discovery only.
+    with pytest.raises(ConfigError, match="--key") as err:
+        make_plan(RunOptions(graph="delay_probe", only_host="master"))
+    assert err.value.key == "--key"
+    key = tmp_path / "link.key"
+    fingerprint = write_new_key(key)
+    plan = make_plan(RunOptions(graph="delay_probe", only_host="master", key=key))
+    assert plan.key_fingerprint == fingerprint
+    (gateway,) = [p for p in plan.nodes if p.module == GATEWAY_MODULE]
+    assert gateway.params["key_file"] == str(key.resolve())
+    assert gateway.env["TABLIS_LINK_STATIC_PEERS"] == "10.231.0.2"
+    assert all("ROS_STATIC_PEERS" not in p.env for p in plan.nodes)
+    key.chmod(0o644)
+    with pytest.raises(ConfigError, match="chmod 600"):
+        make_plan(RunOptions(graph="delay_probe", key=key))
 
 
 def test_host_clock_topic_remaps_every_node_and_the_monitor_of_that_host(tmp_path):
@@ -237,8 +266,10 @@ def test_a_one_host_lockstep_graph_with_a_link_runs_it_in_sim_time():
     )
 
 
-def test_a_per_host_run_keeps_wall_time_and_pacing():
-    plan = make_plan(RunOptions(graph="bilateral_two_host", only_host="master", addresses=()))
+def test_a_per_host_run_keeps_wall_time_and_pacing(tmp_path):
+    write_new_key(tmp_path / "k")
+    plan = make_plan(RunOptions(graph="bilateral_two_host", only_host="master", addresses=(),
+                                key=tmp_path / "k"))  # fmt: skip
     assert plan.link_time == "wall" and plan.profile is None
     by_name = {p.name: p for p in plan.nodes}
     assert by_name["tablis_sim"].params["pace_clock_topic"] == "/slave/clock"  # the graph's

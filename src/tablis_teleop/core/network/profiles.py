@@ -40,11 +40,12 @@ Delay of a frame entering the link at ``t`` in direction ``d`` (all in s):
 ``jitter_ms`` is the standard deviation of the one-way jitter for every
 distribution, so statistics do not depend on the shape chosen.
 
-Outage times (``outages[].start_s``) are counted like stall and load times,
-from the model's time zero (the link emulator's start), plus the model's
-``schedule_origin_s``: the emulator moves that origin to "now" when it is
-told to ``arm`` (stdin command or SIGHUP), so a run can place the outage
-after its nodes are ready, however long their start-up took. The
+Outage and stall times (``outages[].start_s``, the seeded stall schedule)
+are counted from the model's time zero (the link emulator's start) plus the
+model's ``schedule_origin_s``: the emulator moves that origin to "now" when
+it is told to ``arm`` (stdin command or SIGHUP), so a run places them after
+its nodes are ready, however long their start-up took (before an arm at a
+later origin, no stall happens). Load periods count from time zero. The
 ``expected_*`` statistics below leave outages out (they are not a delay).
 """
 
@@ -595,7 +596,8 @@ class LinkModel:
         spikes = self.profile.spikes
         if not spikes.active:
             return time_s
-        release_s = time_s
+        origin = self.schedule_origin_s
+        release_s = time_s - origin  # in schedule time
         moved = True
         while moved:
             moved = False
@@ -607,20 +609,25 @@ class LinkModel:
                     if start_s <= release_s < end_s:
                         release_s = end_s
                         moved = True
-        return release_s
+        return release_s + origin
 
     def stalls_between(self, begin_s: float, end_s: float) -> list[tuple[float, float]]:
-        """Return the (start_s, end_s) stalls that start in ``[begin_s, end_s)``, sorted."""
+        """Return the (start_s, end_s) stalls that start in ``[begin_s, end_s)``, sorted.
+
+        Model times (the schedule origin applied).
+        """
         spikes = self.profile.spikes
         if not spikes.active or end_s <= begin_s:
             return []
+        origin = self.schedule_origin_s
+        begin_s, end_s = begin_s - origin, end_s - origin
         first = max(0, math.floor(begin_s / STALL_BLOCK_S))
         last = math.floor(end_s / STALL_BLOCK_S)
         found = [
-            stall
+            (start + origin, stop + origin)
             for k in range(first, last + 1)
-            for stall in self._stalls(k)
-            if begin_s <= stall[0] < end_s
+            for start, stop in self._stalls(k)
+            if begin_s <= start < end_s
         ]
         return sorted(found)
 

@@ -426,3 +426,16 @@ def test_outage_is_counted_from_the_schedule_origin():
     assert model.outage_windows_s() == [(11.0, 11.5)]
     assert model.delivery_time_s(11.0, 100, FWD) is None
     assert model.delivery_time_s(11.6, 100, FWD) == pytest.approx(11.6)
+
+
+def test_stalls_count_from_the_schedule_origin():
+    profile = load_profile(NETEM_DIR / "interference.yaml")
+    base = LinkModel(profile, seed=3)
+    armed = LinkModel(profile, seed=3)
+    armed.schedule_origin_s = 20.0
+    stalls = base.stalls_between(0.0, 300.0)
+    assert stalls  # sporadic, but some in 5 minutes
+    assert armed.stalls_between(20.0, 320.0) == [(a + 20.0, b + 20.0) for a, b in stalls]
+    assert armed.stalls_between(0.0, 20.0) == []  # none before the arm
+    start, end = stalls[0]
+    assert armed.stall_release_time_s(start + 20.0 + 1e-6) == pytest.approx(end + 20.0)
