@@ -30,7 +30,7 @@ PROJECT_TYPES = sorted(
 )
 OTHER_TYPES = [Bool, String, Time, Header, Polygon, Clock, JointState]
 _INTS = {"uint8": (0, 255), "uint32": (0, 2**32 - 1), "int64": (-(2**62), 2**62),
-         "int32": (-(2**31), 2**31 - 1), "octet": (0, 255)}  # fmt: skip
+         "int32": (-(2**31), 2**31 - 1), "octet": (0, 255), "uint64": (0, 2**63 - 1)}  # fmt: skip
 
 
 def _value(spec: str, depth: int = 0):
