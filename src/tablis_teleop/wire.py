@@ -59,7 +59,7 @@ def type_name(msg_type: type) -> str:
     return f"{msg_type.__module__.split('.')[0]}/msg/{msg_type.__name__}"
 
 
-def _rclpy_class(ros_type: str) -> type:
+def message_class(ros_type: str) -> type:
     """The rclpy class of ``pkg/Name`` or ``pkg/msg/Name``."""
     pkg, name = ros_type.split("/")[0], ros_type.split("/")[-1]
     return getattr(importlib.import_module(f"{pkg}.msg"), name)
@@ -155,7 +155,7 @@ def _default_factory(spec: str, rclpy_default: Any) -> Callable[[], Any]:
 
 
 def _compile(ros_type: str) -> _Codec:
-    rclpy_class = _rclpy_class(ros_type)
+    rclpy_class = message_class(ros_type)
     spec = dict(rclpy_class._fields_and_field_types)
     fields = tuple(spec)
     meta = type(rclpy_class)

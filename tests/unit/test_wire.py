@@ -46,7 +46,7 @@ def _value(spec: str, depth: int = 0):
     if kind == "string":
         return "".join(RNG.choice(list("abcxyz_é"), size=int(RNG.integers(0, 9))))
     if kind == "msg":
-        return _filled(wire._rclpy_class(elem), depth + 1)
+        return _filled(wire.message_class(elem), depth + 1)
     n = length if length is not None else int(RNG.integers(0, 4))
     items = [_value(elem, depth + 1) for _ in range(n)]
     if elem == "double":

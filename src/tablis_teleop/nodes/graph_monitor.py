@@ -24,7 +24,6 @@ without its summary, which readers can still scan).
 
 from __future__ import annotations
 
-import importlib
 import json
 import sys
 from dataclasses import dataclass
@@ -34,6 +33,7 @@ from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 
+from tablis_teleop import wire
 from tablis_teleop.core.config import param
 from tablis_teleop.nodes.base import run_node, wall_ns
 from tablis_teleop.nodes.params import declare_params
@@ -60,10 +60,9 @@ CONFIG = GraphMonitorConfig
 
 
 def _msg_class(type_name: str) -> type | None:
-    package, _, name = type_name.partition("/msg/")
     try:
-        return getattr(importlib.import_module(f"{package}.msg"), name)
-    except (ImportError, AttributeError):
+        return wire.message_class(type_name)
+    except (ImportError, AttributeError, ValueError, TypeError):
         return None
 
 

@@ -50,7 +50,6 @@ from __future__ import annotations
 
 import array
 import contextlib
-import importlib
 import os
 import sys
 import threading
@@ -67,6 +66,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from std_msgs.msg import Header
 from tablis_interfaces.msg import LinkFrame, LinkGatewayStatus
 
+from tablis_teleop import wire
 from tablis_teleop.conversions import time_from_ns
 from tablis_teleop.core.config import param
 from tablis_teleop.core.errors import ConfigError
@@ -139,10 +139,9 @@ def parse_route(entry: str, key: str) -> Route:
     topic, type_name, qos_class = parts
     if qos_class not in QOS_CLASSES:
         raise ConfigError("parameters", key, entry, f"QoS class not one of {list(QOS_CLASSES)}")
-    package, kind, name = [*type_name.split("/"), "", ""][:3]
     try:
-        msg_type = getattr(importlib.import_module(f"{package}.{kind}"), name)
-    except (ImportError, AttributeError, ValueError):
+        msg_type = wire.message_class(type_name)
+    except (ImportError, AttributeError, ValueError, TypeError):
         raise ConfigError("parameters", key, entry, f"unknown message type {type_name}") from None
     return Route(topic, msg_type, qos_class)
 
