@@ -45,11 +45,11 @@ import math
 from dataclasses import dataclass, field, replace
 
 import numpy as np
-import pybullet
 
+from sim.grasp import grasp_between_hands, grasp_forces_n
 from sim.motions import MotionConfig, make_motion
 from sim.scenarios import CONTROL_PERIOD_S, SlaveLoop
-from sim.world import NS_PER_S, HumanoidWorld, WorldConfig
+from sim.world import NS_PER_S, WorldConfig
 from tablis_teleop.core.kinematics.dual_arm import DualArmCoupler, transform
 from tablis_teleop.core.kinematics.whole_body_ik import FrameTarget, IkTargets
 
@@ -59,7 +59,6 @@ MODES = ("plain", "task")
 LOWPASS_S = 0.1
 #: Object base frame below the hands' midpoint at the grasp (m), so that its deck is
 #: above them: the hands hold the runners (0-9.5 cm above the base).
-GRASP_DROP_M = 0.03
 
 
 @dataclass(frozen=True)
@@ -181,48 +180,6 @@ class _Operator:
             left_hand=FrameTarget(hands[0][:3, 3].copy(), hands[0][:3, :3].copy()),
             right_hand=FrameTarget(hands[1][:3, 3].copy(), hands[1][:3, :3].copy()),
         )
-
-
-def grasp_between_hands(world: HumanoidWorld, object_name: str, max_force_n: float) -> list[int]:
-    """Place the object between the hands and tie each hand link to it (fixed constraints).
-
-    Shared by :func:`run_carry` and the ``humanoid_sim`` node (``grasp_object``). Returns
-    the (left, right) constraint ids, for :func:`grasp_forces_n`.
-    """
-    pb = world._pb
-    body = world.object_ids[object_name]
-    hands = [world._frame_links["left_hand"], world._frame_links["right_hand"]]
-    links = pb.getLinkStates(world.robot_id, hands, computeForwardKinematics=True)
-    frames = world.frame_poses()
-    middle = 0.5 * (frames["left_hand"].position_m + frames["right_hand"].position_m)
-    base = middle + np.array([0.0, 0.0, -GRASP_DROP_M])
-    pb.resetBasePositionAndOrientation(body, base.tolist(), [0.0, 0.0, 0.0, 1.0])
-    pb.resetBaseVelocity(body, [0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
-    for link in range(-1, pb.getNumJoints(world.robot_id)):
-        pb.setCollisionFilterPair(world.robot_id, body, link, -1, 0)
-    inv_pos, inv_orn = pb.invertTransform(base.tolist(), [0.0, 0.0, 0.0, 1.0])
-    constraints = []
-    for link, state in zip(hands, links, strict=True):
-        # Link COM frame (PyBullet's constraint parent frame) expressed in the object frame.
-        child_pos, child_orn = pb.multiplyTransforms(inv_pos, inv_orn, state[0], state[1])
-        cid = pb.createConstraint(
-            world.robot_id, link, body, -1, pybullet.JOINT_FIXED, [0.0, 0.0, 0.0],
-            [0.0, 0.0, 0.0], child_pos, [0.0, 0.0, 0.0, 1.0], child_orn,
-        )  # fmt: skip
-        pb.changeConstraint(cid, maxForce=max_force_n)
-        constraints.append(cid)
-    return constraints
-
-
-def grasp_forces_n(world: HumanoidWorld, constraints: list[int]) -> tuple[np.ndarray, np.ndarray]:
-    """(left, right) force (N, world axes) each grasp constraint applies to its hand.
-
-    ``getConstraintState`` gives the force on the constraint's parent (the hand):
-    the push of the object on the hand, what an ideal wrist F/T sensor reads (the
-    hand pushes the object with the opposite force).
-    """
-    left, right = (np.asarray(world._pb.getConstraintState(cid)[:3]) for cid in constraints)
-    return left, right
 
 
 def run_carry(config: CarryConfig) -> CarryResult:

@@ -34,7 +34,7 @@ grasp_max_force_n, lockstep.deadlock_guard_s.
 
 Grasp (``grasp_object``, a scene object; '' = none): at sim time
 ``grasp_at_s`` the object is placed between the hands and tied to each
-hand link by a fixed constraint (:func:`sim.carry.grasp_between_hands`, the
+hand link by a fixed constraint (:func:`sim.grasp.grasp_between_hands`, the
 rigid two-handed grip of the one-process carry experiment; no finger model).
 From then on each grasp's constraint force is added to that hand's wrench in
 /slave/sensors and /slave/limb_wrenches (force, and its moment about the hand
@@ -61,14 +61,20 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from tablis_interfaces.msg import LimbWrenches, SlaveGroundTruth, SlaveSensors, WholeBodyCommand
 
-from sim.carry import grasp_between_hands, grasp_forces_n
+from sim.grasp import grasp_between_hands, grasp_forces_n
 from sim.world import HumanoidWorld, WorldConfig
 from tablis_teleop.conversions import append_stage, time_from_ns
 from tablis_teleop.core.config import param
 from tablis_teleop.core.errors import ConfigError, InputRejected
 from tablis_teleop.core.types import LimbWrench
 from tablis_teleop.nodes.base import STREAM_QOS, RejectionCounter, pace_report, run_node, wall_ns
-from tablis_teleop.nodes.lockstep import LINK_QOS, LOCKSTEP_QOS, LockstepConfig, WaitGuard
+from tablis_teleop.nodes.lockstep import (
+    LINK_QOS,
+    LOCKSTEP_QOS,
+    LockstepConfig,
+    WaitGuard,
+    release_sim_clock,
+)
 from tablis_teleop.nodes.messaging import publisher, subscribe
 from tablis_teleop.nodes.params import declare_params
 from tablis_teleop.wire import from_msg, to_msg
@@ -151,6 +157,7 @@ class HumanoidSimNode(Node):
         self._clock_pub = publisher(self, ClockMsg, "/clock", qos) if lockstep else None
         subscribe(self, WholeBodyCommand, JOINT_COMMAND_TOPIC, self._on_command, qos)
         if lockstep:
+            release_sim_clock(self)  # the sim's own time is world.t_ns
             self.guard = WaitGuard(self, JOINT_COMMAND_TOPIC, c.lockstep.deadlock_guard_s)
             self._publish()
             self.guard.wait_for(self.world.t_ns)

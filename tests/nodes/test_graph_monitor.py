@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+from builtin_interfaces.msg import Time
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 
 from tablis_teleop.analysis.bags import read_topics
@@ -43,3 +45,32 @@ def test_subscriber_first_then_recorded_publisher(ros, tmp_path):
     assert [m.data for m in messages if m.data.startswith("after")] == [
         f"after{k}" for k in range(20)
     ]
+
+
+def test_a_watched_output_is_let_go_after_its_first_message_and_clock_is_read_at_reports(ros):
+    monitor = ros.add(GraphMonitor, parameter_overrides=[
+        Parameter("expected_outputs", value=[TOPIC]),
+        Parameter("report_period_s", value=0.1),
+    ])  # fmt: skip
+    talker = ros.add(lambda **kw: Node("talker", **kw))
+    pub = talker.create_publisher(String, TOPIC, 10)
+    clock = talker.create_publisher(Clock, "/clock", 10)
+    assert ros.spin_until(lambda: pub.get_subscription_count() == 1, timeout_s=10.0)
+
+    def seen() -> bool:
+        pub.publish(String(data="x"))
+        return TOPIC in monitor._outputs_seen
+
+    assert ros.spin_until(seen, timeout_s=10.0)
+    # Readiness needs the first message only: the subscription goes and the
+    # next polls do not bring it back.
+    assert ros.spin_until(lambda: pub.get_subscription_count() == 0, timeout_s=5.0)
+    ros.spin_for(0.5)
+    assert pub.get_subscription_count() == 0
+    assert clock.get_subscription_count() == 1  # the on-demand reader (no executor serves it)
+
+    def sim_time_reported() -> bool:
+        clock.publish(Clock(clock=Time(sec=3, nanosec=500_000_000)))
+        return monitor._sim_time_s == 3.5
+
+    assert ros.spin_until(sim_time_reported, timeout_s=5.0)

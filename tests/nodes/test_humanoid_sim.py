@@ -218,4 +218,8 @@ def test_limb_wrenches_decimation(ros, robot):
     wait_for_start(ros, node, io)
     step_lockstep(ros, node, io, robot, 12)
     assert ros.spin_until(lambda: stamps(io["sensors"])[-1] == 12 * 2 * MS, timeout_s=5.0)
+    # The wrenches are another stream (own reader): wait for its last sample
+    # too, then for anything that should not be there.
+    assert ros.spin_until(lambda: stamps(io["wrenches"])[-1:] == [10 * 2 * MS], timeout_s=5.0)
+    ros.spin_for(0.2)
     assert stamps(io["wrenches"]) == [0, 5 * 2 * MS, 10 * 2 * MS]

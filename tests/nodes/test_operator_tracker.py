@@ -50,9 +50,11 @@ def lockstep(ros):
         clock = ros.publisher(Clock, "/clock", LOCKSTEP_QOS)
         targets = ros.collect(WholeBodyTargets, TARGETS_TOPIC, LOCKSTEP_QOS)
         statuses = ros.collect(DiagnosticArray, STATUS_TOPIC)
-        # rclpy's own time source and the tracker both subscribe to /clock.
-        assert ros.spin_until(lambda: clock.get_subscription_count() >= 2, 5.0)
+        # The tracker's own /clock subscription only: rclpy's time source is
+        # released (nodes/lockstep.release_sim_clock), the cycles come from this one.
+        assert ros.spin_until(lambda: clock.get_subscription_count() >= 1, 5.0)
         ros.spin_for(0.3)
+        assert clock.get_subscription_count() == 1
 
         def drive(times_ns, expect_output=True):
             for t_ns in times_ns:

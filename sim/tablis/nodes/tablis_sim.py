@@ -96,7 +96,13 @@ from tablis_teleop.core.config import param
 from tablis_teleop.core.errors import InputRejected
 from tablis_teleop.core.lockstep import Cycle, Exact, Inbox, Latest
 from tablis_teleop.nodes.base import STREAM_QOS, RejectionCounter, pace_report, run_node
-from tablis_teleop.nodes.lockstep import LOCKSTEP_QOS, LockstepConfig, LockstepPump, WaitGuard
+from tablis_teleop.nodes.lockstep import (
+    LOCKSTEP_QOS,
+    LockstepConfig,
+    LockstepPump,
+    WaitGuard,
+    release_sim_clock,
+)
 from tablis_teleop.nodes.messaging import publisher, subscribe
 from tablis_teleop.nodes.params import declare_params
 from tablis_teleop.wire import to_msg
@@ -198,6 +204,8 @@ class TablisSimNode(Node):
         self._t0_ns = 0  # start of this sim's time line on the stamps (pacing: the pace clock's)
         self.dt_ns = round(1e9 / c.rate_hz)
         self.lockstep = c.mode == "lockstep"
+        if self.lockstep:
+            release_sim_clock(self)  # its time is its own steps (and the pace clock's topic)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         qos = LOCKSTEP_QOS if self.lockstep else STREAM_QOS
         self._clock_pub = publisher(self, ClockMsg, c.clock_topic, qos)

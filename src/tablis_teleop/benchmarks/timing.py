@@ -10,9 +10,11 @@ process) and samples ``/proc`` of its process tree every 0.5 s. Prints:
 * the humanoid sim's summary: sim seconds, wall seconds, real-time factor
   (sim / wall, from the sim's first step), its stale-command and overrun
   counters (0 in every lockstep run);
-* per process (node name): CPU seconds during the run phase (from "graph
-  ready" to the end) and CPU milliseconds per sim second; their sum is the
-  machine's cost of one second of robot time;
+* per process (node name): CPU seconds up to "graph ready" (start-up:
+  imports, models, discovery, and the sim steps taken before the last node
+  was up), CPU seconds during the run phase (from "graph ready" to the end)
+  and CPU milliseconds per sim second; their sum is the machine's cost of
+  one second of robot time;
 * the wall time to graph readiness (process start, imports, discovery);
 * with ``--record BAG`` and a link profile: the link delay asked (the
   profile's one-way delay each way) against what the loops saw in sim time:
@@ -168,14 +170,15 @@ def main(argv: list[str] | None = None) -> int:
     )
     rows = []
     for pid, (name, cpu_s) in last.items():
-        run_s = cpu_s - at_ready.get(pid, (name, 0.0))[1]
-        rows.append((run_s, name))
+        start_s = at_ready.get(pid, (name, 0.0))[1]
+        rows.append((cpu_s - start_s, start_s, name))
     rows.sort(reverse=True)
-    total = sum(r for r, _ in rows)
-    print(f"{'process':28s} {'CPU s (run)':>12s} {'CPU ms / sim s':>15s}")
-    for run_s, name in rows:
-        print(f"{name:28s} {run_s:12.2f} {1000.0 * run_s / sim_s:15.0f}")
-    print(f"{'total':28s} {total:12.2f} {1000.0 * total / sim_s:15.0f}")
+    total = sum(r[0] for r in rows)
+    total_start = sum(r[1] for r in rows)
+    print(f"{'process':28s} {'CPU s (start)':>13s} {'CPU s (run)':>12s} {'CPU ms / sim s':>15s}")
+    for run_s, start_s, name in rows:
+        print(f"{name:28s} {start_s:13.2f} {run_s:12.2f} {1000.0 * run_s / sim_s:15.0f}")
+    print(f"{'total':28s} {total_start:13.2f} {total:12.2f} {1000.0 * total / sim_s:15.0f}")
     if args.record is not None:
         _print_link_delay(args.record)
     return 0

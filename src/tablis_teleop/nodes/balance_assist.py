@@ -65,7 +65,13 @@ from tablis_teleop.core.config import param
 from tablis_teleop.core.lockstep import NS_PER_S, Cycle, Exact, Inbox, Latest
 from tablis_teleop.core.stages.assist import AssistOutput, AssistStage
 from tablis_teleop.nodes.base import RejectionCounter, run_node, wall_ns
-from tablis_teleop.nodes.lockstep import LockstepConfig, LockstepPump, is_lockstep, stream_qos
+from tablis_teleop.nodes.lockstep import (
+    LockstepConfig,
+    LockstepPump,
+    is_lockstep,
+    release_sim_clock,
+    stream_qos,
+)
 from tablis_teleop.nodes.messaging import publisher, subscribe
 from tablis_teleop.nodes.params import declare_params
 from tablis_teleop.wire import from_msg, to_msg
@@ -113,6 +119,7 @@ class BalanceAssistNode(Node):
         self.params.on_change(self._on_params)
         self.rejections = RejectionCounter(self, "operator targets")
         self.lockstep = is_lockstep(self)
+        release_sim_clock(self)  # stamps come from the inputs
         same = Exact(period_ns) if self.lockstep else Latest()
         previous = Exact(period_ns, lag_ns=period_ns) if self.lockstep else Latest()
         rules = {"targets": same, "command": previous, "sensors": same, "stabilizer": previous}

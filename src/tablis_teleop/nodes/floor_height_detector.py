@@ -63,6 +63,7 @@ from tablis_teleop.nodes.lockstep import (
     LockstepPump,
     is_lockstep,
     link_output_qos,
+    release_sim_clock,
     stream_qos,
 )
 from tablis_teleop.nodes.messaging import publisher, subscribe
@@ -103,6 +104,7 @@ class FloorHeightDetectorNode(Node):
         self.rejections = RejectionCounter(self, "sensor sample")
         self._reporting = not c.only_in_unknown_terrain
         self.lockstep = is_lockstep(self)
+        release_sim_clock(self)  # stamps come from the inputs
         rule = Exact(period_ns) if self.lockstep else Latest()
         guard_s = c.lockstep.deadlock_guard_s if self.lockstep else None
         self.pump = LockstepPump(

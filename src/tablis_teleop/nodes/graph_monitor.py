@@ -4,7 +4,11 @@ One runs on every host of a graph. Every ``report_period_s`` it lists the
 nodes and topics it can discover and prints one JSON line on stdout when that
 changes (``{"monitor": {"nodes": [...], "outputs_seen": [...]}}``), which the
 orchestrator reads to decide when the graph is ready (plus ``sim_time_s``
-from ``/clock`` in lockstep runs, where the duration counts sim time). With ``bag_path`` set
+from ``/clock`` in lockstep runs, where the duration counts sim time). An
+expected output that is not recorded is watched until its first message only
+(then its subscription goes), and ``/clock`` is read at each report
+(:class:`~tablis_teleop.nodes.on_demand.OnDemandReader`), not per sample: after
+readiness a monitor that does not record costs the graph next to nothing. With ``bag_path`` set
 it subscribes (serialized, best effort) to every topic that a node of
 ``record_nodes`` publishes (all topics when empty), except ``skip_topics``
 (in a two-host graph: what the link gateway brings from the other host, which
@@ -36,6 +40,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from tablis_teleop import wire
 from tablis_teleop.core.config import param
 from tablis_teleop.nodes.base import run_node, wall_ns
+from tablis_teleop.nodes.on_demand import OnDemandReader, helper_node
 from tablis_teleop.nodes.params import declare_params
 from tablis_teleop.orchestrator.recorder import BagRecorder
 
@@ -80,11 +85,12 @@ class GraphMonitor(Node):
         self._subs: dict[str, object] = {}
         self._recorded: set[str] = set()
         self._outputs_seen: set[str] = set()
+        self._watch_done: set[str] = set()  # readiness-only topics whose first message came
         self._last_report = ""
         self._sim_time_s: float | None = None
         self._last_sim_report = -1.0
         # Lockstep runs: the orchestrator measures run length in sim time.
-        self._clock_sub = self.create_subscription(ClockMsg, "/clock", self._on_clock, _RECORD_QOS)
+        self._clock_reader = OnDemandReader(helper_node(self), ClockMsg, "/clock")
         self._timer = self.create_timer(self.config.report_period_s, self._poll)
 
     def _wanted(self, topic: str) -> bool:
@@ -123,13 +129,17 @@ class GraphMonitor(Node):
             self.recorder.write(topic, wall_ns(), data)
         if topic in self.config.expected_outputs and topic not in self._outputs_seen:
             self._outputs_seen.add(topic)
+            if not record:  # watched for readiness only: let go at the next poll
+                self._watch_done.add(topic)  # (not here: the executor may still drain it)
             self._report()
 
-    def _on_clock(self, msg: ClockMsg) -> None:
-        self._sim_time_s = msg.clock.sec + msg.clock.nanosec * 1e-9
-
     def _poll(self) -> None:
+        for topic in self._watch_done & self._subs.keys():
+            if topic not in self._recorded:
+                self.destroy_subscription(self._subs.pop(topic))
         for topic, types in self.get_topic_names_and_types():
+            if topic in self._watch_done and not self._should_record(topic):
+                continue
             if topic not in self._subs and types:
                 self._subscribe(topic, types[0])
             elif topic in self._subs and topic not in self._recorded and self._should_record(topic):
@@ -143,6 +153,9 @@ class GraphMonitor(Node):
         return self.recorder is not None and self._wanted(topic)
 
     def _report(self) -> None:
+        clock = self._clock_reader.take()
+        if clock is not None:
+            self._sim_time_s = clock.clock.sec + clock.clock.nanosec * 1e-9
         nodes = sorted(
             f"{ns.rstrip('/')}/{name}" for name, ns in self.get_node_names_and_namespaces()
         )

@@ -55,7 +55,13 @@ from tablis_teleop.core.kinematics.whole_body_ik import IkConfig
 from tablis_teleop.core.lockstep import Cycle, Exact, Inbox, Latest
 from tablis_teleop.core.stages.ik import IkStage
 from tablis_teleop.nodes.base import RejectionCounter, run_node, wall_ns
-from tablis_teleop.nodes.lockstep import LockstepConfig, LockstepPump, is_lockstep, stream_qos
+from tablis_teleop.nodes.lockstep import (
+    LockstepConfig,
+    LockstepPump,
+    is_lockstep,
+    release_sim_clock,
+    stream_qos,
+)
 from tablis_teleop.nodes.messaging import publisher, subscribe
 from tablis_teleop.nodes.params import declare_params
 from tablis_teleop.nodes.teleop_mode import MODE_QOS, MODE_TOPIC
@@ -104,6 +110,7 @@ class IkSmootherNode(Node):
         self.rejections = RejectionCounter(self, "assisted targets")
         self.dual_arm_on = False
         self.lockstep = is_lockstep(self)
+        release_sim_clock(self)  # stamps come from the inputs
         rule = Exact(period_ns) if self.lockstep else Latest()
         self.inbox = Inbox("targets", {"targets": rule})
         guard_s = c.lockstep.deadlock_guard_s if self.lockstep else None

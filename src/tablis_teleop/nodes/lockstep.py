@@ -79,9 +79,32 @@ class LockstepConfig:
     link_seed: int = param(0, "link seed (link_mode sim)", lo=0, hi=2**31 - 1)
 
 
+_RELEASED_ATTR = "_tablis_sim_clock_released"
+
+
 def is_lockstep(node: Node) -> bool:
     """Whether ``node`` runs on sim time (every node of a lockstep graph)."""
+    if getattr(node, _RELEASED_ATTR, False):
+        return True
     return bool(node.get_parameter("use_sim_time").value)
+
+
+def release_sim_clock(node: Node) -> None:
+    """Drop rclpy's /clock subscription of a lockstep node that never reads its clock.
+
+    A lockstep stage takes every stamp from its inputs; the node clock would
+    only cost a wake-up per sim step (500 or 1000 a second, for every node
+    of the graph). After this call ``use_sim_time`` reads False and the node
+    clock is the wall clock (log stamps, wall timers); :func:`is_lockstep`
+    still says True. A node that sets sim-time timers or reads sim time from
+    its clock must not call it. Realtime nodes: nothing changes.
+    """
+    if not is_lockstep(node):
+        return
+    from rclpy.parameter import Parameter
+
+    setattr(node, _RELEASED_ATTR, True)
+    node.set_parameters([Parameter("use_sim_time", value=False)])
 
 
 def stream_qos(node: Node) -> QoSProfile:

@@ -90,6 +90,7 @@ from tablis_teleop.nodes.lockstep import (
     LockstepPump,
     is_lockstep,
     link_input_qos,
+    release_sim_clock,
     remote_rule,
     stream_qos,
 )
@@ -171,6 +172,7 @@ class OperatorTrackerNode(Node):
         self.master_states_received = 0
         self._tablis = self.source if isinstance(self.source, TablisSource) else None
         self.lockstep = is_lockstep(self)
+        release_sim_clock(self)  # stamps come from the inputs
         qos = stream_qos(self)
         self._pub = publisher(self, WholeBodyTargets, TARGETS_TOPIC, qos)
         self._status_pub = publisher(self, DiagnosticArray, STATUS_TOPIC, RELIABLE_QOS)

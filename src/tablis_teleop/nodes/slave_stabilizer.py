@@ -72,7 +72,13 @@ from tablis_teleop.core.stabilizer.command_guard import CommandGuardConfig
 from tablis_teleop.core.stabilizer.stabilizer import StabilizerConfig
 from tablis_teleop.core.stages.stabilizer import StabilizerStage
 from tablis_teleop.nodes.base import RejectionCounter, run_node, wall_ns
-from tablis_teleop.nodes.lockstep import LockstepConfig, LockstepPump, is_lockstep, stream_qos
+from tablis_teleop.nodes.lockstep import (
+    LockstepConfig,
+    LockstepPump,
+    is_lockstep,
+    release_sim_clock,
+    stream_qos,
+)
 from tablis_teleop.nodes.messaging import publisher, subscribe
 from tablis_teleop.nodes.params import declare_params
 from tablis_teleop.nodes.probe_reflector import ProbeReflector
@@ -115,6 +121,7 @@ class SlaveStabilizerNode(Node):
         self.sensor_rejections = RejectionCounter(self, "sensor sample")
         self.floor_rejections = RejectionCounter(self, "floor heights")
         self.lockstep = is_lockstep(self)
+        release_sim_clock(self)  # stamps come from the inputs
         self.command_misses = 0  # realtime: cycles run without the command of their stamp
         other = Exact(period_ns) if self.lockstep else Latest()
         rules = {"sensors": other, "command": other}

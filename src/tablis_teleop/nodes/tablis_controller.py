@@ -82,6 +82,7 @@ from tablis_teleop.nodes.lockstep import (
     is_lockstep,
     link_input_qos,
     link_output_qos,
+    release_sim_clock,
     remote_rule,
     stream_qos,
 )
@@ -146,6 +147,7 @@ class TablisControllerNode(Node):
         self._received_ns = 0
         self.cycles = 0
         self.lockstep = is_lockstep(self)
+        release_sim_clock(self)  # stamps come from the inputs
         slave_ns = round(c.slave_period_s * 1e9)
         rules = {
             "joint_state": Exact(self.period_ns) if self.lockstep else Latest(),

@@ -566,10 +566,13 @@ def _run_processes(plan: Plan, sink: LogSink, prefixes: dict[str, list[str]],
             if p.module == MONITOR_MODULE:
                 _wait(f"{p.name} to report", lambda h=p.host: h in readiness.nodes, started,
                       timeout_s, stop_requested)  # fmt: skip
-            else:
-                _wait(f"node {p.fqn} to be discoverable on host {p.host}",
-                      lambda p=p: p.fqn in readiness.nodes.get(p.host, set()), started,
-                      timeout_s, stop_requested)  # fmt: skip
+        # The nodes start side by side (their imports, models and DDS discovery
+        # overlap); a lockstep chain needs no start order: its streams are
+        # transient-local, so a stage that comes up late still gets t = 0.
+        for p in plan.nodes:
+            _wait(f"node {p.fqn} to be discoverable on host {p.host}",
+                  lambda p=p: p.fqn in readiness.nodes.get(p.host, set()), started,
+                  timeout_s, stop_requested)  # fmt: skip
         for p in plan.nodes:
             for topic in p.outputs:
                 _wait(f"output {topic} of {p.name}",

@@ -21,10 +21,10 @@ for Bode plots.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from types import ModuleType
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy import signal
 
 from tablis_teleop.core.config import param, require
 
@@ -54,6 +54,18 @@ class BandShapingConfig:
         )
 
 
+def _signal() -> ModuleType:
+    """``scipy.signal``, imported when a filter is designed, not with this module.
+
+    Importing it costs ~0.8 s of CPU (it pulls in scipy.stats); the processes
+    that import this module only for its config types (the TABLIS sim, through
+    the master model) do not pay that at every start.
+    """
+    from scipy import signal
+
+    return signal
+
+
 def _polyadd(a: Vec, b: Vec) -> Vec:
     size = max(len(a), len(b))
     return np.pad(a, (size - len(a), 0)) + np.pad(b, (size - len(b), 0))
@@ -61,6 +73,7 @@ def _polyadd(a: Vec, b: Vec) -> Vec:
 
 def transfer_function(config: BandShapingConfig) -> tuple[Vec, Vec]:
     """Continuous ``H(s)`` as (numerator, denominator) polynomial coefficients."""
+    signal = _signal()
     w_low, w_high = 2 * np.pi * config.low_cutoff_hz, 2 * np.pi * config.high_cutoff_hz
     b_l, a_l = signal.butter(config.order, w_low, btype="low", analog=True)
     b_h, a_h = signal.butter(config.order, w_high, btype="high", analog=True)
@@ -77,7 +90,7 @@ def transfer_function(config: BandShapingConfig) -> tuple[Vec, Vec]:
 def frequency_response(config: BandShapingConfig, frequencies_hz: Vec) -> Vec:
     """``|H(j 2π f)|`` at ``frequencies_hz`` (dimensionless)."""
     num, den = transfer_function(config)
-    _, response = signal.freqs(num, den, worN=2 * np.pi * np.asarray(frequencies_hz))
+    _, response = _signal().freqs(num, den, worN=2 * np.pi * np.asarray(frequencies_hz))
     return np.abs(response)
 
 
@@ -92,6 +105,7 @@ class BandShapingFilter:
         self._state: Vec | None = None
 
     def _discretise(self, dt_s: float) -> None:
+        signal = _signal()
         a, b, c, d = signal.tf2ss(self._num, self._den)
         ad, bd, cd, dd, _ = signal.cont2discrete((a, b, c, d), dt_s, method="bilinear")
         self._a, self._b = np.asarray(ad), np.asarray(bd)
