@@ -95,6 +95,11 @@ class UnilateralLoop:
         self._zmp_measured: np.ndarray | None = None
         self.internals = False  # record the assist internals in the trace (slower)
         self._assisted_feet = (0.0, 0.0)
+        # The last cycle's stage outputs, for callers that check every cycle
+        # (sim/adversarial.py): tracker output, assisted targets, joint command.
+        self.last_tracker = None
+        self.last_assisted = None
+        self.last_command = None
 
     def cycle(self, trace: UnilateralTrace | None = None) -> None:
         """One 2 ms control period."""
@@ -116,6 +121,7 @@ class UnilateralLoop:
         assert stab.command is not None and stab.result is not None  # our own sim's sensors
         valid = stab.result.state.zmp_measured_valid
         self._zmp_measured = np.array(stab.result.state.zmp_measured_m) if valid else None
+        self.last_tracker, self.last_assisted, self.last_command = out, assisted, stab.command
         world.set_joint_targets(
             stab.command.positions_rad, stab.command.velocities_radps, slave.robot.joint_names
         )

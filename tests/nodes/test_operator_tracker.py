@@ -186,6 +186,8 @@ def test_replay_of_bad_tracker_data_is_held_and_recovered(ros, lockstep, tmp_pat
     seen = [_status(m) for m in statuses]
     assert any(s["dropout"] == "true" for s in seen)
     assert int(seen[-1]["rejected_teleport"]) > 0 and int(seen[-1]["rejected_invalid"]) > 0
+    # A clean replay on the tracker's time line: nothing out of order, nothing from the future.
+    assert seen[-1]["rejected_stale"] == "0" and seen[-1]["rejected_future"] == "0"
     assert seen[-1]["hands_swapped"] == "true" and seen[-1]["dropout"] == "false"
     # The robot's left hand stays on the left although the tracker IDs are swapped.
     assert data[-1].left_hand.position_m[1] > data[-1].right_hand.position_m[1] + 0.5

@@ -6,7 +6,7 @@ Topics:
                             intents; trace[0] is this stage (received_wall_ns 0: a source)
     out  /operator/status   diagnostic_msgs/DiagnosticArray (reliable, status_rate_hz):
                             phase, countdown_remaining_s, dropout, input_age_s,
-                            rejected_invalid / rejected_teleport, hands_swapped,
+                            rejected_invalid / _teleport / _stale / _future, hands_swapped,
                             feet_swapped, source, source_finished; source tablis also
                             master_sample_age_s (this cycle's stamp − the used master
                             sample's stamp: in lockstep the sim-time age of the master
@@ -305,8 +305,7 @@ class OperatorTrackerNode(Node):
             "blend_ratio": f"{out.blend_ratio:.3f}",
             "dropout": str(out.dropout).lower(),
             "input_age_s": f"{out.input_age_s:.3f}",
-            "rejected_invalid": str(out.rejected["invalid"]),
-            "rejected_teleport": str(out.rejected["teleport"]),
+            **{f"rejected_{kind}": str(count) for kind, count in out.rejected.items()},
             "hands_swapped": str(out.hands_swapped).lower(),
             "feet_swapped": str(out.feet_swapped).lower(),
             "source": self.source.description,

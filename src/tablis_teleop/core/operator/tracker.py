@@ -6,6 +6,13 @@ r"""Per-cycle operator → robot whole-body targets (thesis 3.6, [impl] defaults
 
 Per new sample, in this order:
 
+0. **time** — a source stamps its samples on the tracker's time line, at or
+   before the cycle's time. A sample older than one already seen (a reordered
+   or repeated-late sample, a clock that jumped back) is rejected (kind
+   ``stale``), one stamped after the cycle's time (a clock that jumped ahead)
+   too (kind ``future``): accepted, it would hide every real sample until
+   time caught up with it and widen the teleport guard by the jump. The same
+   sample again (equal time) is "no new data", not a rejection;
 1. **validate** — non-finite values, non-unit quaternions, negative forces:
    the sample is rejected (counted, kind ``invalid``).
 2. **left/right swap guard** ([impl]: swapped automatically if the input
@@ -94,7 +101,10 @@ from tablis_teleop.core.types import ContactIntent, Pose, WholeBodyTargets
 
 Vec = NDArray[np.float64]
 
-REJECTION_KINDS = ("invalid", "teleport")
+REJECTION_KINDS = ("invalid", "teleport", "stale", "future")
+# A sample may be stamped this far after the cycle's time (float rounding of a
+# replay's playback time); anything later is from a clock that jumped ahead.
+STAMP_TOLERANCE_S = 1e-6
 
 
 @dataclass(frozen=True)
@@ -313,7 +323,8 @@ class OperatorTracker:
         c = self.config
         self._mode = TrackerMode.SYNC
         self._latest: OperatorSample | None = None
-        self._last_seen_t_s: float | None = None
+        self._last_seen_t_s: float | None = None  # newest time-valid sample
+        self._handed_t_s: float | None = None  # time of the sample handed last cycle
         self._accept_t_s: float | None = None
         self._countdown_start_s: float | None = None
         self._synced = False
@@ -352,9 +363,11 @@ class OperatorTracker:
         """One control cycle at tracker time ``t_s`` with the source's newest sample."""
         rejection = None
         accepted = False
-        if sample is not None and (self._last_seen_t_s is None or sample.t_s > self._last_seen_t_s):
-            self._last_seen_t_s = sample.t_s
+        if sample is not None and sample.t_s != self._handed_t_s:
+            self._handed_t_s = sample.t_s
             try:
+                self._check_time(t_s, sample)
+                self._last_seen_t_s = sample.t_s
                 self._accept(t_s, *self._check(sample))
                 accepted = True
             except SampleRejected as exc:
@@ -412,6 +425,18 @@ class OperatorTracker:
             self._start_blend(t_s)
 
     # ----------------------------------------------------------------- helpers
+    def _check_time(self, t_s: float, sample: OperatorSample) -> None:
+        """Reject a sample older than one seen, or stamped after the cycle (module doc)."""
+        if not math.isfinite(sample.t_s):
+            raise SampleRejected("invalid", "t_s", sample.t_s, "non-finite time")
+        last = self._last_seen_t_s
+        if last is not None and sample.t_s <= last:
+            reason = f"not after the newest sample seen ({last:.6f} s)"
+            raise SampleRejected("stale", "t_s", sample.t_s, reason)
+        if sample.t_s > t_s + STAMP_TOLERANCE_S:
+            reason = f"stamped after the cycle's time {t_s:.6f} s"
+            raise SampleRejected("future", "t_s", sample.t_s, reason)
+
     def _check(self, sample: OperatorSample) -> tuple[OperatorSample, bool, bool]:
         """Validate, un-swap and jump-check ``sample``; raise SampleRejected."""
         try:

@@ -290,7 +290,7 @@ def test_a_tracker_teleporting_1m_is_rejected_and_held():
     glitch = _run(tracker, 0.5, 0.52, lambda t: _sample(t, {RIGHT_HAND: [1.0, 0.0, 0.0]}))
     assert all(o.rejection is not None and o.rejection.kind == "teleport" for o in glitch)
     assert glitch[0].rejection.field == "right_hand.position"
-    assert glitch[-1].rejected == {"invalid": 0, "teleport": 10}
+    assert glitch[-1].rejected == {"invalid": 0, "teleport": 10, "stale": 0, "future": 0}
     for o in glitch:
         np.testing.assert_array_equal(_rows(o), held)
     after = _run(tracker, 0.52, 0.8, _walking)
@@ -326,7 +326,7 @@ def test_nan_and_malformed_samples_are_rejected_and_held():
     assert [o.rejection.field for o in bad] == [
         "head.position", "left_hand.orientation", "right_foot.orientation", "left_foot_force_n",
     ]  # fmt: skip
-    assert bad[-1].rejected == {"invalid": 4, "teleport": 0}
+    assert bad[-1].rejected == {"invalid": 4, "teleport": 0, "stale": 0, "future": 0}
     for o in bad:
         np.testing.assert_array_equal(_rows(o), held)
         assert np.isfinite(_rows(o)).all()
@@ -361,3 +361,34 @@ def test_hold_and_idle_modes():
     again = _run(tracker, 1.2, 1.5, _walking)
     assert again[0].phase == TrackerPhase.COUNTDOWN and again[-1].phase == TrackerPhase.SYNC
     np.testing.assert_allclose(tracker.operator_initial.com_position_m[0], 0.2 * 1.3, atol=0.01)
+
+
+def test_a_sample_from_the_future_is_rejected_and_does_not_blind_the_tracker():
+    """A clock that jumps 20 s ahead once: that sample is rejected, the next real ones are used.
+
+    Accepted, it would have hidden every real sample for 20 s (all older than
+    it) and widened the teleport guard by 20 s x max tracker speed.
+    """
+    tracker = _tracker(countdown_s=0.0, blend_s=0.3)
+    _run(tracker, 0.0, 0.5, _walking)
+    jumped = tracker.step(0.5, _sample(20.5, {RIGHT_HAND: [3.0, 0.0, 0.0]}))
+    assert jumped.rejection is not None and jumped.rejection.kind == "future"
+    assert jumped.rejected["future"] == 1 and not jumped.accepted
+    after = _run(tracker, 0.502, 0.6, _walking)
+    assert all(o.accepted and not o.dropout for o in after)
+    assert after[-1].rejected == {"invalid": 0, "teleport": 0, "stale": 0, "future": 1}
+
+
+def test_older_samples_are_stale_and_a_repeated_sample_is_no_new_data():
+    tracker = _tracker(countdown_s=0.0, blend_s=0.3)
+    outs = _run(tracker, 0.0, 0.5, _walking)
+    newest = _walking(0.498)
+    repeat = tracker.step(0.5, newest)  # the same sample again: nothing new, nothing rejected
+    assert not repeat.accepted and repeat.rejection is None
+    # Reordered: samples of 10 and 20 ms ago arrive now.
+    for k, lag_s in enumerate((0.010, 0.020)):
+        out = tracker.step(0.502 + k * DT_S, _walking(0.498 - lag_s))
+        assert out.rejection is not None and out.rejection.kind == "stale"
+        np.testing.assert_array_equal(_rows(out), _rows(outs[-1]))
+    assert out.rejected["stale"] == 2
+    assert tracker.step(0.506, _walking(0.506)).accepted

@@ -174,17 +174,20 @@ def test_no_new_master_state_means_no_new_sample_and_the_tracker_drops_out():
     source.push(master_state(5 * STEP_NS))  # a duplicate of the same cycle
     assert source.sample(0.014) is first
     # Through the tracker: it drops out after input_timeout_s and holds with both feet landed.
+    # (The tracker's clock goes on from the polls above: a sample is never from its future.)
     tracker = OperatorTracker(_robot_initial(), TrackerConfig(countdown_s=0.0))
-    out = tracker.step(0.0, source.sample(0.0))
+    t0 = 0.014
+    out = tracker.step(t0, source.sample(t0))
     assert out.accepted and not out.dropout
     for k in range(1, 100):
-        out = tracker.step(k * 0.002, source.sample(k * 0.002))
+        out = tracker.step(t0 + k * 0.002, source.sample(t0 + k * 0.002))
     assert out.dropout and not out.accepted
+    assert out.rejected == dict.fromkeys(("invalid", "teleport", "stale", "future"), 0)
     assert out.targets.left_contact_intent == ContactIntent.LANDED
     assert out.targets.right_contact_intent == ContactIntent.LANDED
     # The master comes back: new samples are accepted again.
     source.push(master_state(6 * STEP_NS))
-    out = tracker.step(0.2, source.sample(0.2))
+    out = tracker.step(t0 + 0.2, source.sample(t0 + 0.2))
     assert out.accepted and not out.dropout
 
 
