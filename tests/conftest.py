@@ -7,8 +7,6 @@ run side by side never see each other's nodes.
 
 import os
 
-import pytest
-
 # ROS allows domains 0..101 on Linux; 100 and 101 are left to tests that start
 # a second graph of their own (the contact test's flat run).
 _LAST_SHARED_DOMAIN = 99
@@ -43,27 +41,8 @@ LONGEST_FIRST = (
 )
 
 
-def _shares_a_module_fixture(item) -> bool:
-    """Whether ``item`` uses a module-scoped fixture (one graph run for the module's tests)."""
-    info = getattr(item, "_fixtureinfo", None)
-    if info is None:
-        return False
-    return any(
-        defs and defs[-1].scope in ("module", "package") for defs in info.name2fixturedefs.values()
-    )
-
-
-@pytest.hookimpl(tryfirst=True)  # before xdist's hook, which reads the xdist_group marks
 def pytest_collection_modifyitems(config, items):
-    """Long tests first, then the other graph runs, then the rest (see LONGEST_FIRST).
-
-    The tests of a module that share a module-scoped fixture (a recorded graph
-    run, a loaded model) form one xdist group: under ``--dist loadgroup`` one
-    worker runs them all, so the fixture runs once, not once per worker.
-    """
-    for item in items:
-        if _shares_a_module_fixture(item):
-            item.add_marker(pytest.mark.xdist_group(item.path.name))
+    """Long tests first, then the other graph runs, then the rest (see LONGEST_FIRST)."""
 
     def rank(item) -> tuple[int, int]:
         name = item.path.name
