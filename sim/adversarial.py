@@ -42,6 +42,11 @@ from tablis_teleop.core.operator.scenarios import make_scenario
 from tablis_teleop.core.operator.source import OperatorSource
 from tablis_teleop.core.operator.tracker import STAMP_TOLERANCE_S
 
+# A teleport guard rejection may come from a teleport or swap fault, or within
+# this long after one: a swap the swap guard does not undo is a jump of the
+# pair, and a tracker that stays off is followed again after ~0.35 s, so its
+# coming back is a jump too.
+JUMP_AFTERMATH_S = 1.0
 FAULT_KINDS = ("nan", "teleport", "swap", "stamp_jump", "duplicate", "reorder", "dropout")
 # Faults the tracker must see and count as rejected samples (the others are
 # handled without a rejection: a swap is swapped back, a repeat is no new data).
@@ -107,6 +112,7 @@ class AdversarialSource(OperatorSource):
         # (_classify); teleports depend on its state, so only candidates are counted.
         self.must_reject = {"invalid": 0, "stale": 0, "future": 0}
         self.teleport_candidates = 0
+        self._jump_fault_t_s: float | None = None  # last time a teleport or swap acted
         self._handed_t_s: float | None = None
         self._newest_t_s: float | None = None
 
@@ -126,11 +132,14 @@ class AdversarialSource(OperatorSource):
                 break
             out = self._apply(fault, out)
         self._last = out
+        if any(f.kind in ("teleport", "swap") for f in active):
+            self._jump_fault_t_s = t_s
         if out is not None:
-            self._classify(t_s, out, teleported=any(f.kind == "teleport" for f in active))
+            since = None if self._jump_fault_t_s is None else t_s - self._jump_fault_t_s
+            self._classify(t_s, out, jumpy=since is not None and since <= JUMP_AFTERMATH_S)
         return out
 
-    def _classify(self, t_s: float, sample: OperatorSample, teleported: bool) -> None:
+    def _classify(self, t_s: float, sample: OperatorSample, jumpy: bool) -> None:
         """What the tracker's rules (its module doc) must make of this sample."""
         if self._handed_t_s is not None and sample.t_s == self._handed_t_s:
             return  # the same sample again: no new data
@@ -147,7 +156,7 @@ class AdversarialSource(OperatorSource):
             forces = (sample.left_foot_force_n, sample.right_foot_force_n)
             if not (np.isfinite(sample.poses).all() and np.isfinite(forces).all()):
                 self.must_reject["invalid"] += 1
-            elif teleported:
+            elif jumpy:
                 self.teleport_candidates += 1
 
     def _apply(self, fault: Fault, sample: OperatorSample) -> OperatorSample:
@@ -189,7 +198,7 @@ class AdversarialResult:
     max_hand_distance_m: float  # farthest assisted hand target from the robot's COM target
     rejected: dict[str, int] = field(default_factory=dict)  # tracker, per kind
     must_reject: dict[str, int] = field(default_factory=dict)  # per kind (the source's count)
-    teleport_candidates: int = 0  # new valid samples with a teleported tracker
+    teleport_candidates: int = 0  # new valid samples in or just after a teleport / swap
     faulty_samples: dict[str, int] = field(default_factory=dict)  # handed, per fault kind
     max_tilt_rad: float = 0.0
 
