@@ -64,10 +64,13 @@ def test_a_watched_output_is_let_go_after_its_first_message_and_clock_is_read_at
     assert ros.spin_until(seen, timeout_s=10.0)
     # Readiness needs the first message only: the subscription goes and the
     # next polls do not bring it back.
-    assert ros.spin_until(lambda: pub.get_subscription_count() == 0, timeout_s=5.0)
+    # (Checked on the monitor itself: the DDS graph count can still hold a
+    # participant of an earlier test in this process for a moment.)
+    assert ros.spin_until(lambda: TOPIC not in monitor._subs, timeout_s=5.0)
     ros.spin_for(0.5)
-    assert pub.get_subscription_count() == 0
-    assert clock.get_subscription_count() == 1  # the on-demand reader (no executor serves it)
+    assert TOPIC not in monitor._subs
+    assert [sub.topic_name for sub in monitor.subscriptions].count("/clock") == 0
+    assert monitor._clock_reader.topic == "/clock"  # read on demand (no executor serves it)
 
     def sim_time_reported() -> bool:
         clock.publish(Clock(clock=Time(sec=3, nanosec=500_000_000)))

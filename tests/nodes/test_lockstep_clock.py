@@ -19,9 +19,13 @@ def _node(ros, name: str, sim_time: bool) -> Node:
 def test_a_released_lockstep_node_stays_lockstep_without_a_clock_subscription(ros):
     clock = ros.publisher(Clock, "/clock", LOCKSTEP_QOS)
     node = _node(ros, "released", sim_time=True)
-    assert ros.spin_until(lambda: clock.get_subscription_count() == 1, 5.0)  # rclpy's time source
+
+    def clock_subs() -> int:  # on the node itself (the DDS graph may lag)
+        return [sub.topic_name for sub in node.subscriptions].count("/clock")
+
+    assert clock is not None and clock_subs() == 1  # rclpy's time source
     release_sim_clock(node)
-    assert ros.spin_until(lambda: clock.get_subscription_count() == 0, 5.0)
+    assert ros.spin_until(lambda: clock_subs() == 0, 5.0)
     assert is_lockstep(node)
     assert node.get_parameter("use_sim_time").value is False
     # The node clock is the wall clock now (log stamps), not a sim clock stuck at 0.

@@ -52,9 +52,11 @@ def lockstep(ros):
         statuses = ros.collect(DiagnosticArray, STATUS_TOPIC)
         # The tracker's own /clock subscription only: rclpy's time source is
         # released (nodes/lockstep.release_sim_clock), the cycles come from this one.
+        # (Counted on the node itself: the DDS graph count can still hold a
+        # participant of an earlier test in this process for a moment.)
         assert ros.spin_until(lambda: clock.get_subscription_count() >= 1, 5.0)
         ros.spin_for(0.3)
-        assert clock.get_subscription_count() == 1
+        assert [sub.topic_name for sub in node.subscriptions].count("/clock") == 1
 
         def drive(times_ns, expect_output=True):
             for t_ns in times_ns:

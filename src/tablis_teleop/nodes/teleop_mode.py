@@ -67,6 +67,7 @@ from tablis_teleop.core import types as ct
 from tablis_teleop.core.config import param
 from tablis_teleop.core.modes import ModeConfig, ModeDecision, ModeMachine, ModeStatus, hand_loads_n
 from tablis_teleop.nodes.base import run_node
+from tablis_teleop.nodes.lockstep import is_lockstep, release_sim_clock
 from tablis_teleop.nodes.on_demand import OnDemandReader, helper_node
 from tablis_teleop.nodes.params import declare_params
 
@@ -107,9 +108,8 @@ class TeleopModeNode(Node):
         self.accepted_changes = 0
         self.refused_requests = 0
         # On-demand readers (module doc): rclpy's /clock subscription goes.
-        self.lockstep = bool(self.get_parameter("use_sim_time").value)
-        if self.lockstep:
-            self.set_parameters([Parameter("use_sim_time", value=False)])
+        self.lockstep = is_lockstep(self)
+        release_sim_clock(self)
         self._readers = helper_node(self)
         self._sensors = OnDemandReader(self._readers, SlaveSensors, SENSORS_TOPIC)
         self._clock_reader = (
