@@ -57,8 +57,12 @@ def stamps(messages):
 
 
 def wait_for_start(ros, node, io) -> None:
-    """The t = 0 sample is out (transient local: the probe gets it though it joined late)."""
-    assert ros.spin_until(lambda: io["sensors"] and io["clock"], timeout_s=10.0)
+    """The t = 0 samples are out (transient local: the probe gets them though it joined late).
+
+    Every stream is awaited: a reader matched later than the first steps would
+    miss samples beyond its history and its stream could lag the steps.
+    """
+    assert ros.spin_until(lambda: io["sensors"] and io["clock"] and io["wrenches"], timeout_s=10.0)
     assert io["command"].get_subscription_count() >= 1
     assert node.world.t_ns == 0
 
@@ -194,8 +198,8 @@ def test_limb_wrenches_stream_matches_the_sensor_samples(ros, robot):
     wait_for_start(ros, node, io)
     step_lockstep(ros, node, io, robot, 20)
     final = node.world.t_ns
-    assert ros.spin_until(lambda: stamps(io["wrenches"])[-1] == final, timeout_s=5.0)
-    assert ros.spin_until(lambda: stamps(io["sensors"])[-1] == final, timeout_s=5.0)
+    assert ros.spin_until(lambda: stamps(io["wrenches"])[-1:] == [final], timeout_s=5.0)
+    assert ros.spin_until(lambda: stamps(io["sensors"])[-1:] == [final], timeout_s=5.0)
     # Reliable streams: one wrenches message per sensor sample, same stamps.
     assert stamps(io["wrenches"]) == stamps(io["sensors"]) == [k * 2 * MS for k in range(21)]
     for msg, sample_msg in zip(io["wrenches"], io["sensors"], strict=True):

@@ -32,8 +32,10 @@ def test_nominal_link_adds_about_a_ping_and_no_spikes(tmp_path):
     samples, bag = _run(tmp_path, "nominal", 5)
     master, slave = samples["master"].summary(), samples["slave"].summary()
     assert master["count"] > 300 and slave["count"] > 300
-    # The slave segment crosses the link twice (profile: 1 ms each way).
-    assert 1.0 < slave["mean_ms"] - master["mean_ms"] < 6.0
+    # The slave segment crosses the link twice (profile: 1 ms each way). Medians:
+    # one scheduler stall of this wall-clock run moves a 5 s mean by milliseconds
+    # (CI saw a local master segment at 8.0 ms mean).
+    assert 1.0 < slave["p50_ms"] - master["p50_ms"] < 6.0
     # No interference-sized delays: at most a stray scheduler stall of this
     # 2-core machine (one probe in 200), never a stall's sawtooth.
     rtt_ms = samples["slave"].rtt_s * 1e3
