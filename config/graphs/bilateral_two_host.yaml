@@ -50,6 +50,8 @@ nodes:
              "/delay/probe/slave/back tablis_interfaces/msg/DelayProbe probe"]
       receive: ["/master/state tablis_interfaces/msg/MasterState link",
                 "/delay/probe/slave/out tablis_interfaces/msg/DelayProbe probe"]
+      # Mode requests from the master host (teleop mode ... there) reach teleop_mode here.
+      call: ["/teleop/set_mode tablis_interfaces/srv/SetTeleopMode"]
   - name: master_gateway
     executable: tablis_teleop.nodes.link_gateway
     host: master
@@ -63,6 +65,7 @@ nodes:
                 "/slave/clock rosgraph_msgs/msg/Clock pace",
                 "/teleop/mode tablis_interfaces/msg/TeleopMode mode",
                 "/delay/probe/slave/back tablis_interfaces/msg/DelayProbe probe"]
+      serve: ["/teleop/set_mode tablis_interfaces/srv/SetTeleopMode"]
   # Slave first: its sim owns the clock the master paces itself on.
   - name: humanoid_sim
     executable: sim.nodes.humanoid_sim

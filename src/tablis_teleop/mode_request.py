@@ -1,6 +1,8 @@
 """``teleop mode``: ask the running graph's teleop_mode node for a mode change.
 
-One SetTeleopMode call on ``/teleop/set_mode`` (the slave host's service):
+One SetTeleopMode call on ``/teleop/set_mode`` (teleop_mode's service; on
+the master host of a two-host graph its gateway's, which forwards the
+request signed to the slave's teleop_mode and returns its answer):
 ``teleop mode DUAL_ARM`` switches the task-oriented dual-arm option on,
 ``teleop mode UNKNOWN_TERRAIN --off`` switches that option off, ``teleop
 mode HOLD`` / ``SYNC`` / ``ESTOP`` / ``IDLE`` change the state. With
@@ -15,8 +17,8 @@ no clock or no service within ``--timeout-s`` exits 1 too. Discovery stays
 on this machine unless the environment says otherwise
 (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` is the default of ``teleop``);
 ``--domain-id`` must match the graph's (``teleop run`` prints it). In an
-emulated two-host run the service lives in the slave's network namespace:
-run the command there (``ip netns exec <slave ns> teleop mode ...``).
+emulated two-host run, run the command in either host's network namespace
+(``ip netns exec <master ns> teleop mode ESTOP``).
 """
 
 from __future__ import annotations

@@ -14,6 +14,7 @@ import pytest
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from tablis_interfaces.msg import DelayProbe, LinkFrame, LinkGatewayStatus, TeleopMode
+from tablis_interfaces.srv import SetTeleopMode
 
 from tablis_teleop.core.errors import ConfigError
 from tablis_teleop.core.network.signing import Signer, channel_of
@@ -31,9 +32,11 @@ PROBE = "/delay/probe/slave/out"
 MODE = "/teleop/mode"
 ROUTES_M2S = [f"{PROBE} tablis_interfaces/msg/DelayProbe probe"]
 ROUTES_S2M = [f"{MODE} tablis_interfaces/msg/TeleopMode mode"]
+SET_MODE = "/teleop/set_mode"
+SERVICES = [f"{SET_MODE} tablis_interfaces/srv/SetTeleopMode"]
 
 
-def _gateway(ros, host, peer, key, send, receive, prefix):
+def _gateway(ros, host, peer, key, send, receive, prefix, **more):
     values = {
         "host": host,
         "peer": peer,
@@ -41,10 +44,11 @@ def _gateway(ros, host, peer, key, send, receive, prefix):
         "send": send,
         "receive": receive,
         "status_period_s": 0.2,
+        **more,
     }
     params = [Parameter(k, value=v) for k, v in values.items() if v != []]  # fmt: skip
     remaps = ["--ros-args", "-r", f"__node:={host}_gateway"]
-    for topic in (PROBE, MODE, STATUS_TOPIC):
+    for topic in (PROBE, MODE, STATUS_TOPIC, SET_MODE):
         remaps += ["-r", f"{topic}:={prefix}{topic}"]
     local = ros.add(functools.partial(Node, f"{host}_gateway"), parameter_overrides=params,
                     cli_args=remaps)  # fmt: skip
@@ -133,3 +137,75 @@ def test_bad_parameters_are_refused(ros, tmp_path):
         _gateway(ros, "master", "slave", key, ["/x std_msgs/msg/String fast"], [], "/m")
     with pytest.raises(ConfigError, match="unknown message type"):
         _gateway(ros, "master", "slave", key, ["/x nope/msg/Nothing link"], [], "/m")
+
+
+def _services_pair(ros, tmp_path, slave_too=True):
+    key = tmp_path / "link.key"
+    write_new_key(key)
+    master = _gateway(ros, "master", "slave", key, ROUTES_M2S, ROUTES_S2M, "/m",
+                      serve=SERVICES, service_timeout_s=1.0)  # fmt: skip
+    slave = None
+    if slave_too:
+        slave = _gateway(ros, "slave", "master", key, ROUTES_S2M, ROUTES_M2S, "/s", call=SERVICES)
+    assert ros.spin_until(lambda: slave is None or master.status().peer_verified, 5.0)
+    return master, slave
+
+
+def _call(ros, mode: int, timeout_s: float = 5.0):
+    client = ros.probe.create_client(SetTeleopMode, "/m" + SET_MODE)
+    assert client.wait_for_service(timeout_sec=5.0)
+    future = client.call_async(SetTeleopMode.Request(mode=mode, enable=True))
+    assert ros.spin_until(future.done, timeout_s)
+    return future.result()
+
+
+def _mode_server(ros, seen: list):
+    def answer(request, response):
+        seen.append(request.mode)
+        response.accepted, response.active_mode = True, request.mode
+        return response
+
+    server = ros.add(functools.partial(Node, "teleop_mode"))
+    server.create_service(SetTeleopMode, "/s" + SET_MODE, answer)
+
+
+def test_a_mode_request_from_the_master_host_gets_the_slave_answer(ros, tmp_path):
+    master, slave = _services_pair(ros, tmp_path)
+    seen: list[int] = []
+    _mode_server(ros, seen)
+    frames = ros.collect(LinkFrame, "/link/master/reliable", LINK_TOPIC_QOS["reliable"])
+    answer = _call(ros, SetTeleopMode.Request.ESTOP)
+    assert answer.accepted and answer.active_mode == SetTeleopMode.Request.ESTOP
+    assert seen == [SetTeleopMode.Request.ESTOP]  # exactly once, on the slave host
+    # The request crossed as a signed frame; played again it is refused, not obeyed.
+    assert ros.spin_until(lambda: frames, 2.0)
+    rogue = ros.publisher(LinkFrame, "/link/master/reliable", LINK_TOPIC_QOS["reliable"])
+    replayed_before = slave.status().rejected_replayed
+    rogue.publish(frames[-1])
+    assert ros.spin_until(lambda: slave.status().rejected_replayed > replayed_before, 5.0)
+    ros.spin_for(0.3)
+    assert seen == [SetTeleopMode.Request.ESTOP]
+    assert master.services.counts["forwarded"] == 1 and slave.services.counts["answered"] == 1
+
+
+def test_no_server_on_the_slave_host_is_a_refusal_with_the_reason(ros, tmp_path):
+    _services_pair(ros, tmp_path)
+    answer = _call(ros, SetTeleopMode.Request.SYNC)
+    assert not answer.accepted
+    assert f"no {SET_MODE} server" in answer.reason
+
+
+def test_no_peer_gateway_is_a_refusal_after_the_timeout(ros, tmp_path):
+    master, _ = _services_pair(ros, tmp_path, slave_too=False)
+    answer = _call(ros, SetTeleopMode.Request.HOLD)
+    assert not answer.accepted and "no answer from the peer" in answer.reason
+    assert master.services.counts["timed_out"] == 1
+
+
+def test_bad_service_entries_are_refused(ros, tmp_path):
+    key = tmp_path / "link.key"
+    write_new_key(key)
+    with pytest.raises(ConfigError, match="unknown service type"):
+        _gateway(ros, "master", "slave", key, [], [], "/m", serve=["/x nope/srv/Nothing"])
+    with pytest.raises(ConfigError, match="expected"):
+        _gateway(ros, "master", "slave", key, [], [], "/m", call=["teleop/set_mode"])

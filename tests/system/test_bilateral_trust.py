@@ -12,8 +12,9 @@ from 3 s of sim time), recorded, with two things done to it from outside:
   no tracker target goes near 8.7 m. (Being in the master's namespace, the
   rogue also reaches the master host's own DDS — the master bag records its
   MasterStates; a process on a host is inside that host's trust boundary.);
-* **ESTOP** at 5 s of sim time (``teleop mode ESTOP --at-s 5`` on the slave
-  host), released by an explicit HOLD at 7 s: from within two control cycles
+* **ESTOP** at 5 s of sim time (``teleop mode ESTOP --at-s 5`` on the master
+  host: its gateway signs the request across the link), released by an
+  explicit HOLD at 7 s asked on the slave host: from within two control cycles
   of the request the stabilizer holds (mode HOLDING) and the master's
   feedback torque is zero, until the release; the robot does not fall.
 
@@ -120,7 +121,7 @@ def test_a_rogue_without_the_key_reaches_nothing_and_estop_stops_both_sides(tmp_
     run.wait_for("hosts up:", 120)
     master_ns, slave_ns = _HOSTS_RE.search(run.text()).groups()
     requests = [
-        _mode(slave_ns, domain, "ESTOP", ESTOP_AT_S),
+        _mode(master_ns, domain, "ESTOP", ESTOP_AT_S),  # the operator's host: signed across
         _mode(slave_ns, domain, "HOLD", RELEASE_AT_S),
     ]
     run.wait_for("ready", 900)

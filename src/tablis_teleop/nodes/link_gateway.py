@@ -26,17 +26,25 @@ late or lost it still gets it). Reliable classes travel on the reliable link
 topic (in order: replay window 0), best-effort classes on the best-effort one
 (reordering tolerated within ``window_s``).
 
+Services (``serve`` / ``call``, entries ``"SERVICE pkg/srv/Name"``): a
+service listed in ``serve`` is offered on this host and its requests are
+answered by the peer's server of it, through the peer's gateway, whose
+``call`` lists it (:mod:`~tablis_teleop.nodes.link_services`); in the
+two-host graphs ``/teleop/set_mode`` is served on the master host, so the
+operator's mode requests (ESTOP among them) reach the robot signed.
+
 Key: ``key_file`` (``teleop keygen``; mode 0600), never logged — only its
 fingerprint. Every ``hello_period_s`` the gateway sends a signed hello with
 its key's fingerprint; a hello from the peer that does not verify but names
 another fingerprint, before any frame of the peer verified, ends the process
 with exit code 2 naming both fingerprints ("the hosts have different keys").
 
-Parameters: host, peer, key_file, send, receive, window_s, max_age_s,
-hello_period_s, status_period_s. The link participant's discovery comes from
-the environment the orchestrator gives it: ``TABLIS_LINK_DISCOVERY_RANGE``
-(SUBNET between emulated hosts) and ``TABLIS_LINK_STATIC_PEERS`` (the peer's
-address, for per-host runs on two machines).
+Parameters: host, peer, key_file, send, receive, serve, call,
+service_timeout_s, window_s, max_age_s, hello_period_s, status_period_s.
+The link participant's discovery comes from the environment the
+orchestrator gives it: ``TABLIS_LINK_DISCOVERY_RANGE`` (SUBNET between
+emulated hosts) and ``TABLIS_LINK_STATIC_PEERS`` (the peer's address, for
+per-host runs on two machines).
 
 Status: ``/link/status`` (LinkGatewayStatus, reliable, local only) every
 ``status_period_s``: frames sent and accepted per topic class, rejections
@@ -83,6 +91,7 @@ from tablis_teleop.core.network.signing import (
 )
 from tablis_teleop.link_key import read_key
 from tablis_teleop.nodes.base import EXIT_CONFIG_ERROR, RELIABLE_QOS, STREAM_QOS
+from tablis_teleop.nodes.link_services import ServiceRelay, parse_service
 from tablis_teleop.nodes.lockstep import LINK_QOS
 from tablis_teleop.nodes.params import declare_params
 from tablis_teleop.nodes.probe_reflector import PROBE_QOS
@@ -161,6 +170,12 @@ class LinkGatewayConfig:
     key_file: str = param("", "the deployment's link key (teleop keygen)")
     send: tuple[str, ...] = param((), "topics of this host to forward: 'TOPIC TYPE QOS_CLASS'")
     receive: tuple[str, ...] = param((), "topics from the peer to publish here: same form")
+    serve: tuple[str, ...] = param((), "services offered here, answered by the peer: "
+                                   "'SERVICE pkg/srv/Name'")  # fmt: skip
+    call: tuple[str, ...] = param((), "services of this host the peer may call: same form")
+    service_timeout_s: float = param(
+        5.0, "a forwarded request with no answer is refused after (wall s)", lo=0.1, hi=600.0
+    )
     window_s: float = param(
         1.0, "best-effort stream: reordering accepted within (s)", lo=0.0, hi=60.0
     )
@@ -235,6 +250,15 @@ class LinkGateway:
             link.create_subscription(
                 LinkFrame, f"/link/{c.peer}/{stream}", lambda m, s=stream: self._on_frame(s, m), qos
             )
+        self.wake_local = lambda: None  # main() sets the local executor's wake
+        self.services = ServiceRelay(
+            local,
+            [parse_service(e, f"serve[{i}]") for i, e in enumerate(c.serve)],
+            [parse_service(e, f"call[{i}]") for i, e in enumerate(c.call)],
+            self._send,
+            lambda: self.wake_local(),
+            c.service_timeout_s,
+        )
         self._status_pub = local.create_publisher(LinkGatewayStatus, STATUS_TOPIC, RELIABLE_QOS)
         link.create_timer(c.hello_period_s, self._hello)
         local.create_timer(c.status_period_s, self._publish_status)
@@ -283,10 +307,14 @@ class LinkGateway:
             if result.channel == HELLO_CHANNEL:
                 return
             outlet = self._outlets.get(result.channel)
-            if outlet is None:
+            to_services = outlet is None and self.services.handles(result.channel)
+            if outlet is None and not to_services:
                 self.unknown_channels += 1
                 self._warn(f"dropped a frame on channel {result.channel}: not a receive topic")
                 return
+        if to_services:  # outside the lock: an answer is signed and sent from here
+            self.services.on_frame(result.channel, result.payload)
+            return
         outlet.publish(result.payload)
 
     def _check_hello(self, data: bytes) -> None:
@@ -369,6 +397,7 @@ def main(args: list[str] | None = None) -> int:
         ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(node)
         executors.append(ex)
+    gateway.wake_local = executors[0].wake
     thread = threading.Thread(target=_spin, args=(executors[1],), daemon=True)
     thread.start()
     code = 0

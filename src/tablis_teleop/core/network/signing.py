@@ -159,7 +159,9 @@ class Verifier:
         if ts < now_10us - self.max_age:
             age_s = (now_10us - ts) / TICKS_PER_S
             return self._reject("too_old", f"{age_s:.1f} s behind this host's clock")
-        if ts in self._seen:
+        # A signer's timestamps only grow: the newest one was seen, even where the
+        # window (0 on a reliable stream) keeps no other.
+        if ts in self._seen or ts == self.newest:
             return self._reject("replayed", f"timestamp {ts} seen before")
         if ts <= self.newest - self.window:
             behind_s = (self.newest - ts) / TICKS_PER_S
