@@ -51,3 +51,27 @@ def pytest_collection_modifyitems(config, items):
         return (1, 0) if item.get_closest_marker("slow") else (2, 0)
 
     items.sort(key=rank)
+
+
+# Modules whose tests all read one module-scoped graph run (a few minutes each): under
+# xdist every worker that gets one of their tests would run the graph again, so each of
+# these modules is handed out whole, to one worker.
+SHARED_RUN_MODULES = ("test_bilateral_housework.py", "test_unilateral_bad_input.py")
+
+
+def pytest_xdist_make_scheduler(config, log):
+    """``--dist loadscope``: every test on its own, but SHARED_RUN_MODULES in one piece.
+
+    (xdist's loadgroup marker would say the same, but pytest-xdist 3.8 implements it by
+    rewriting item node ids, which pytest 9 no longer reads.)
+    """
+    if config.getvalue("dist") != "loadscope":
+        return None
+    from xdist.scheduler import LoadScopeScheduling
+
+    class SharedRunScopes(LoadScopeScheduling):
+        def _split_scope(self, nodeid: str) -> str:
+            module = nodeid.split("::", 1)[0]
+            return module if module.rsplit("/", 1)[-1] in SHARED_RUN_MODULES else nodeid
+
+    return SharedRunScopes(config, log)
