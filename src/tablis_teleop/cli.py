@@ -60,6 +60,15 @@ def _add_run_args(p: argparse.ArgumentParser) -> None:
         "default for emulated hosts: a new key per run",
     )
     p.add_argument(
+        "--fault",
+        action="append",
+        default=[],
+        dest="faults",
+        metavar="KIND:NODE@T[+D]",
+        help="inject a fault: kill:NODE@T (SIGKILL; restart per policy) or freeze:NODE@T+D "
+        "(SIGSTOP, SIGCONT D wall s later); T in sim s (lockstep); repeatable",
+    )
+    p.add_argument(
         "--peer-timeout",
         type=float,
         default=30.0,
@@ -76,6 +85,7 @@ def _options(args: argparse.Namespace):
         sets=tuple(args.sets), robot=args.robot, scenario=args.scenario, domain_id=args.domain_id,
         readiness_timeout_s=args.readiness_timeout_s, seed=args.seed, only_host=args.only_host,
         addresses=tuple(args.addresses), peer_timeout_s=args.peer_timeout_s, key=args.key,
+        faults=tuple(args.faults),
     )  # fmt: skip
 
 

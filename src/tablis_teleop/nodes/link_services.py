@@ -95,9 +95,15 @@ class ServiceRelay:
     link's thread while the caller's coroutine waits on the local one).
     """
 
-    def __init__(self, local: Node, serve: list[ServiceRoute], call: list[ServiceRoute],
-                 send: Callable[[str, int, bytes], None], wake: Callable[[], None],
-                 timeout_s: float) -> None:  # fmt: skip
+    def __init__(
+        self,
+        local: Node,
+        serve: list[ServiceRoute],
+        call: list[ServiceRoute],
+        send: Callable[[str, int, bytes], None],
+        wake: Callable[[], None],
+        timeout_s: float,
+    ) -> None:
         self.local, self._send, self._wake, self.timeout_s = local, send, wake, timeout_s
         self._ids = itertools.count(1)
         self._pending: dict[int, tuple[ServiceRoute, Future]] = {}
@@ -108,8 +114,9 @@ class ServiceRelay:
         # services and their timeout timers must not exclude each other.
         self._group = ReentrantCallbackGroup()
         for route in serve:
-            local.create_service(route.srv_type, route.name, self._server(route),
-                                 callback_group=self._group)  # fmt: skip
+            local.create_service(
+                route.srv_type, route.name, self._server(route), callback_group=self._group
+            )
         for route in call:
             client = local.create_client(route.srv_type, route.name)
             self._requests[route.request_channel] = (route, client)
@@ -149,8 +156,9 @@ class ServiceRelay:
             request_id = next(self._ids)
             future = Future()
             self._pending[request_id] = (route, future)
-            timer = self.local.create_timer(self.timeout_s, lambda: self._expire(request_id),
-                                            callback_group=self._group)  # fmt: skip
+            timer = self.local.create_timer(
+                self.timeout_s, lambda: self._expire(request_id), callback_group=self._group
+            )
             self.counts["forwarded"] += 1
             self._send(STREAM, route.request_channel, _frame(request_id, request))
             try:

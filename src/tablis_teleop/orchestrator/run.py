@@ -57,6 +57,7 @@ import yaml
 
 from tablis_teleop.core.errors import ConfigError, TeleopError
 from tablis_teleop.core.network.profiles import LinkProfile, ideal_profile, load_profile
+from tablis_teleop.orchestrator.faults import Fault, FaultInjector, check_fault_nodes, parse_fault
 from tablis_teleop.orchestrator.graph import (
     CLOCK_TOPIC,
     CONFIG_DIR,
@@ -103,6 +104,7 @@ class RunOptions:
     addresses: tuple[str, ...] = ()  # "host=IPv4" overrides for --only-host
     peer_timeout_s: float = 30.0
     key: Path | None = None  # link key file (teleop keygen)
+    faults: tuple[str, ...] = ()  # --fault specs (orchestrator/faults.py)
 
 
 @dataclass
@@ -137,6 +139,7 @@ class Plan:
     nodes: list[ProcessPlan] = field(default_factory=list)
     key_path: Path | None = None  # the link key the gateways use
     key_fingerprint: str | None = None  # None: a per-run key, written by execute()
+    faults: list[Fault] = field(default_factory=list)
 
     @property
     def duration_s(self) -> float:
@@ -169,6 +172,7 @@ class Plan:
             "robot": self.options.robot or self.graph.robot, "scenario": self.options.scenario,
             "hosts": hosts, "link": link,
             "link_key": str(self.key_path) if self.key_path else None,
+            "faults": [f.spec for f in self.faults],
             "processes": [
                 {"name": p.name, "host": p.host, "module": p.module, "node": p.fqn,
                  "env": {k: v for k, v in sorted(p.env.items()) if k in _plan_env_keys(p)},
@@ -374,6 +378,8 @@ def make_plan(options: RunOptions) -> Plan:
             name, host, MONITOR_MODULE, f"/{name}", monitor_params, host_remaps(graph, host, {}),
             dict(base_env), RestartPolicy("never"),
         ))  # fmt: skip
+    plan.faults = [parse_fault(spec) for spec in options.faults]
+    check_fault_nodes(plan.faults, [p.name for p in [*plan.monitors, *plan.nodes]])
     return plan
 
 
@@ -552,6 +558,7 @@ def _run_processes(plan: Plan, sink: LogSink, prefixes: dict[str, list[str]],
         sink.register(p.name)
     t0 = time.monotonic()
     code = 0
+    injector: FaultInjector | None = None
     try:
         for index, p in enumerate(all_plans):
             params_file = plan.run_dir / "params" / f"{p.name}.yaml"
@@ -584,6 +591,10 @@ def _run_processes(plan: Plan, sink: LogSink, prefixes: dict[str, list[str]],
             on_ready()
         t_ready = time.monotonic()
         lockstep = plan.graph.clock == "lockstep"
+        if plan.faults:
+            hosts = {p.name: p.host for p in all_plans}
+            by_name = {p.name: p for p in started}
+            injector = FaultInjector(plan.faults, by_name, hosts, lockstep, sink)
         sim_ready_s = dict(readiness.sim_time_s)
         # In lockstep the duration is sim time; a wall limit guards against a stuck graph.
         wall_limit_s = max(120.0, 60.0 * plan.duration_s) if lockstep else plan.duration_s
@@ -591,6 +602,8 @@ def _run_processes(plan: Plan, sink: LogSink, prefixes: dict[str, list[str]],
             if stop_requested:
                 raise _Stop(stop_requested[0])
             now = time.monotonic()
+            if injector is not None:
+                injector.poll(now, readiness.sim_time_s, now - t_ready)
             for proc in started:
                 proc.poll(now)
             failed = [proc.name for proc in started if proc.failed]
@@ -622,12 +635,16 @@ def _run_processes(plan: Plan, sink: LogSink, prefixes: dict[str, list[str]],
         sink.info(f"error: {exc}")
         code = 1
     finally:
+        if injector is not None:
+            injector.release()  # a frozen process must hear the stop
         # Nodes first (newest first), monitors last so the bags see everything.
         node_procs = [p for p in started if p.name not in {m.name for m in plan.monitors}]
         monitor_procs = [p for p in started if p.name in {m.name for m in plan.monitors}]
         stop_all(list(reversed(node_procs)), sink)
         time.sleep(0.2)
         stop_all(monitor_procs, sink)
+        if injector is not None:
+            injector.write(plan.run_dir, plan.options.record)
     if any(p.failed for p in started):
         code = 1
     return code
