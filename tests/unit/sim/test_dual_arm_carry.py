@@ -24,7 +24,16 @@ from sim.carry import CarryConfig, CarryResult, run_carry
 # Two 5 s and two 3 s lockstep carries (~10-15 s wall each when idle); CI under load
 # stretches them.
 pytestmark = pytest.mark.timeout(900)
-SHARED_DELAY_S = 0.15  # the middle of the default per-hand delay range (0.05-0.3 s)
+# Why the contrast needs the hands' targets to be delayed differently, and why those delays
+# are not the link's: the task-oriented mode removes the hands' disagreement, so targets that
+# agree give it nothing to remove (the shared-delay runs below show the modes then do the
+# same). The link (core/network, config/netem) cannot make the hands disagree: both grips
+# cross it in one message (MasterState has left_hand and right_hand), delayed alike. What
+# delays them differently is the carry's operator model (sim/carry.py: the operator-to-robot
+# hand lag drifting per hand within CarryConfig's delay range); the default runs use it as it
+# is, and the shared delay is the middle of that range, not a number of the test's own.
+_DEFAULT = CarryConfig()
+SHARED_DELAY_S = 0.5 * (_DEFAULT.delay_min_s + _DEFAULT.delay_max_s)
 SHORT_CARRY_S = 2.0  # the shared-delay runs: a short window is enough for their std
 
 
