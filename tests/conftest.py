@@ -56,7 +56,11 @@ def pytest_collection_modifyitems(config, items):
 # Modules whose tests all read one module-scoped graph run (a few minutes each): under
 # xdist every worker that gets one of their tests would run the graph again, so each of
 # these modules is handed out whole, to one worker.
-SHARED_RUN_MODULES = ("test_bilateral_housework.py", "test_unilateral_bad_input.py")
+SHARED_RUN_MODULES = (
+    "test_bilateral_housework.py",
+    "test_unilateral_bad_input.py",
+    "test_reproducible.py",
+)
 
 
 def pytest_xdist_make_scheduler(config, log):

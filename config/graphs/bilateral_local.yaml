@@ -24,12 +24,20 @@ nodes:
   - name: ik_smoother
     executable: tablis_teleop.nodes.ik_smoother
     params: {robot: talos}
+    # Restarted (as balance_assist and floor_height_detector), it rejoins the chain
+    # at the stamp it is asked for: SIGKILLed mid-walk, the robot's joint targets
+    # stay within 1e-3 rad of the unfaulted walk (teleop bench faults). The sims,
+    # the stabilizer, the tracker and teleop_mode are not restarted: a new sim is
+    # a new world at t = 0; the others' state (integrators, sync, mode) is lost.
+    restart: {policy: on-failure, max_restarts: 3, backoff_s: 0.5}
   - name: balance_assist
     executable: tablis_teleop.nodes.balance_assist
     params: {use_floor_heights: true}
+    restart: {policy: on-failure, max_restarts: 3, backoff_s: 0.5}
   - name: floor_height_detector
     executable: tablis_teleop.nodes.floor_height_detector
     params: {robot: talos}
+    restart: {policy: on-failure, max_restarts: 3, backoff_s: 0.5}
   # Mode manager: serves /teleop/set_mode (SetTeleopMode), publishes /teleop/mode;
   # UNKNOWN_TERRAIN sets balance_assist's unknown_terrain parameter.
   - name: teleop_mode

@@ -81,14 +81,18 @@ nodes:
     executable: tablis_teleop.nodes.ik_smoother
     host: slave
     params: {robot: talos}
+    # Restarted, it rejoins where it left off (bilateral_local.yaml, teleop bench faults).
+    restart: {policy: on-failure, max_restarts: 3, backoff_s: 0.5}
   - name: balance_assist
     executable: tablis_teleop.nodes.balance_assist
     host: slave
     params: {use_floor_heights: true}
+    restart: {policy: on-failure, max_restarts: 3, backoff_s: 0.5}
   - name: floor_height_detector
     executable: tablis_teleop.nodes.floor_height_detector
     host: slave
     params: {robot: talos}
+    restart: {policy: on-failure, max_restarts: 3, backoff_s: 0.5}
   # Mode manager: serves /teleop/set_mode (SetTeleopMode), publishes /teleop/mode;
   # UNKNOWN_TERRAIN sets balance_assist's unknown_terrain parameter.
   - name: teleop_mode

@@ -21,8 +21,11 @@ nodes:
   - name: ik_smoother
     executable: tablis_teleop.nodes.ik_smoother
     params: {robot: talos}
+    # Restarted, it rejoins where it left off (bilateral_local.yaml, teleop bench faults).
+    restart: {policy: on-failure, max_restarts: 3, backoff_s: 0.5}
   - name: balance_assist
     executable: tablis_teleop.nodes.balance_assist
+    restart: {policy: on-failure, max_restarts: 3, backoff_s: 0.5}
   - name: operator_tracker
     executable: tablis_teleop.nodes.operator_tracker
     params: {source: scenario, scenario: standing_idle, robot: talos}
