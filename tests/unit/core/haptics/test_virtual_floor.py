@@ -67,3 +67,29 @@ def test_turning_in_place_turns_the_odometry():
         yaw = -0.05 * k  # the stance foot turns clockwise under the saddle
         odom.update(((0.0, 0.0, yaw), (0.0, -0.3, 0.0)), (True, False))
     assert odom.pose[2] == pytest.approx(0.5)
+
+
+def test_an_older_floor_sample_is_rejected_and_changes_nothing():
+    heights = FloorHeights(VirtualFloorConfig())
+    heights.update(FloorHeightsSample(10, 0.05, 0.0, True, False))
+    heights.update(FloorHeightsSample(10, 0.06, 0.0, True, False))  # the same stamp again: taken
+    with pytest.raises(InputRejected, match="older than the last sample"):
+        heights.update(FloorHeightsSample(9, 0.2, 0.1, True, True))
+    np.testing.assert_array_equal(heights.targets_m, [0.06, 0.0])
+
+
+def test_two_unloaded_stance_feet_count_alike():
+    odom = FloorOdometry()
+    feet = ((0.0, 0.1, 0.0), (0.0, -0.1, 0.0))
+    odom.update(feet, (True, True), (0.0, 0.0))
+    odom.update(((-0.04, 0.1, 0.0), (0.0, -0.1, 0.0)), (True, True), (0.0, 0.0))
+    assert odom.pose[0] == pytest.approx(0.02) and math.isfinite(odom.pose[1])
+
+
+def test_a_sideways_walk_counts_its_distance():
+    odom = FloorOdometry()
+    odom.reset((0.0, 0.5, 0.0))  # off the origin: the distance is from where it starts
+    for k in range(51):  # the stance foot slides 0.1 m to the right: the operator steps left
+        odom.update(((0.0, 0.1 - 0.002 * k, 0.0), (0.0, -0.3, 0.0)), (True, False))
+    assert odom.pose[1] == pytest.approx(0.6)
+    assert odom.walked_distance_m == pytest.approx(0.1)
