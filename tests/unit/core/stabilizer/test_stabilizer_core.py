@@ -248,3 +248,18 @@ def test_non_finite_floor_heights_are_refused(robot, bad):
     cmd = command(robot)
     with pytest.raises(ValueError, match="floor heights"):
         Stabilizer(robot).step(sensors(robot, cmd.q, cmd.zmp_ref_m[:2]), cmd, DT, bad)
+
+
+def test_double_support_soles_yield_only_to_horizontal_force_beyond_their_share(robot):
+    # The placement rule on its own (Stabilizer._update_placement): in double support each
+    # sole yields to the horizontal force it carries beyond its share of the vertical load.
+    stabilizer = Stabilizer(robot)
+    feet = [pin.SE3.Identity(), pin.SE3.Identity()]
+    both = [True, True]
+    in_proportion = [np.array([30.0, 6.0, 600.0]), np.array([10.0, 2.0, 200.0])]  # 3 : 1
+    stabilizer._update_placement(both, both, feet, feet, in_proportion, DT)
+    np.testing.assert_array_equal(stabilizer.foot_xy_offset, 0.0)  # nothing to yield to
+    squeeze = [np.array([20.0, 0.0, 400.0]), np.array([-20.0, 0.0, 400.0])]
+    stabilizer._update_placement(both, both, feet, feet, squeeze, DT)
+    left, right = stabilizer.foot_xy_offset
+    assert left[0] > 0.0 and right[0] == -left[0] and left[1] == right[1] == 0.0
