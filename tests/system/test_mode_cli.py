@@ -26,7 +26,13 @@ def mode_node():
     )  # fmt: skip
     yield proc
     proc.terminate()
-    proc.wait(timeout=30)
+    try:
+        proc.wait(timeout=30)
+    except subprocess.TimeoutExpired:
+        # Seen once in a full run at load ~12: the node had not exited 30 s after SIGTERM
+        # (cause not found; the orchestrator escalates to SIGKILL the same way).
+        proc.kill()
+        proc.wait(timeout=30)
 
 
 def test_accepted_and_refused_requests_print_the_answer_and_set_the_exit_code(mode_node):
