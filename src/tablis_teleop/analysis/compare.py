@@ -81,18 +81,22 @@ def _collect(value: Any, out: list[float]) -> None:
             _collect(getattr(value, name), out)
 
 
-def stream_by_stamp(path: Path, topic: str) -> tuple[dict[int, np.ndarray], int]:
+def stream_by_stamp(
+    path: Path, topic: str, field: str | None = None
+) -> tuple[dict[int, np.ndarray], int]:
     """``{stamp_ns: payload}`` of ``topic`` in a recording, and conflicting repeats.
 
-    A repeated stamp with the same payload (a stage answering a repeated input)
-    is kept once; one with a different payload is counted.
+    The payload is the message's numeric content (module doc), or only its
+    ``field`` when given. A repeated stamp with the same payload (a stage
+    answering a repeated input) is kept once; one with a different payload is
+    counted.
     """
     out: dict[int, np.ndarray] = {}
     conflicts = 0
     for _host, _topic, _log_ns, msg in read_topics(Path(path), (topic,)):
         stamp = msg.header.stamp
         stamp_ns = int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
-        payload = _payload(msg)
+        payload = _payload(msg) if field is None else np.asarray(getattr(msg, field), dtype=float)
         previous = out.get(stamp_ns)
         if previous is not None:
             if previous.shape != payload.shape or not np.array_equal(previous, payload):

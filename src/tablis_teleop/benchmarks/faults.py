@@ -48,6 +48,7 @@ import numpy as np
 import yaml
 
 from tablis_teleop.analysis.bags import read_topics
+from tablis_teleop.analysis.compare import stream_by_stamp
 from tablis_teleop.analysis.metrics import falls_metrics
 from tablis_teleop.analysis.recording import load_recording
 from tablis_teleop.orchestrator.graph import REPO_ROOT, load_graph
@@ -109,16 +110,7 @@ def deviation(
 
 def command_stream(bag: Path, topic: str) -> tuple[dict[int, np.ndarray], int]:
     """``{stamp_ns: STREAMS[topic] values}`` and the conflicting repeats (another value)."""
-    field = STREAMS[topic]
-    out: dict[int, np.ndarray] = {}
-    conflicts = 0
-    for _host, _topic, _log, msg in read_topics(bag, (topic,), warnings=[]):
-        stamp_ns = int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
-        values = np.asarray(getattr(msg, field), dtype=float)
-        previous = out.setdefault(stamp_ns, values)
-        if previous is not values and not np.array_equal(previous, values):
-            conflicts += 1
-    return out, conflicts
+    return stream_by_stamp(bag, topic, STREAMS[topic])
 
 
 def readable_until_s(bag: Path) -> float | None:
