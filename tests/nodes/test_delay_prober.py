@@ -34,13 +34,19 @@ def test_boundary_and_reflectors_measure_both_segments(ros):
         seen = {s.segment for s in stats if s.received > 10}
         return seen == {"master", "slave"}
 
-    assert ros.spin_until(both_segments_received, timeout_s=10.0)
+    assert ros.spin_until(both_segments_received, timeout_s=10.0), [
+        (s.segment, s.received, s.lost) for s in stats
+    ]
     good = [s for s in stats if s.received > 10]
     for s in good:
-        assert 0.0 < s.min_s <= s.p50_s <= s.p99_s <= s.max_s < 0.5
-        assert s.window_s > 0.3
-    assert {c.reflected_by for c in completed} == {"/m/delay_prober", "/s/delay_prober"}
-    assert all(c.sent_wall_ns <= c.reflected_wall_ns <= c.returned_wall_ns for c in completed)
+        assert 0.0 < s.min_s <= s.p50_s <= s.p99_s <= s.max_s < 0.5, s
+        assert s.window_s > 0.3, s
+    reflectors = {c.reflected_by for c in completed}
+    assert reflectors == {"/m/delay_prober", "/s/delay_prober"}, reflectors
+    disordered = [
+        c for c in completed if not c.sent_wall_ns <= c.reflected_wall_ns <= c.returned_wall_ns
+    ]
+    assert not disordered, disordered[:3]
 
 
 def test_missing_reflector_counts_losses(ros):

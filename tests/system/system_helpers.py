@@ -139,3 +139,16 @@ def assert_exact_lockstep(stdout: str, rec=None) -> None:
     for node, keys in zero.items():
         for key in keys:
             assert nodes[node][key] == 0, (node, key, nodes[node])
+
+
+def link_part_ms(master: dict, slave: dict) -> float:
+    """What the link adds to the slave segment's median round trip (ms).
+
+    Summaries of the delay prober's two segments. The master segment is two
+    local hops (boundary -> reflector -> boundary). The slave segment has the
+    same two local hops on each host (boundary -> master gateway, slave gateway
+    -> reflector, and back) plus two link crossings, each the profile's one-way
+    delay and a gateway on either end. So slave - 2 x master is the link and
+    its gateways, whatever one local hop costs on this machine.
+    """
+    return slave["p50_ms"] - 2.0 * master["p50_ms"]

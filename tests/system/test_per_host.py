@@ -7,7 +7,7 @@ import shutil
 import subprocess
 
 import pytest
-from system_helpers import TELEOP, requires_root, shared_link_key, teleop_env
+from system_helpers import TELEOP, link_part_ms, requires_root, shared_link_key, teleop_env
 
 from tablis_teleop.analysis.delay import load_delay_samples
 from tablis_teleop.core.network.profiles import load_profile
@@ -47,7 +47,8 @@ def test_two_orchestrators_meet_and_measure(tmp_path):
     master_seg, slave_seg = samples["master"].summary(), samples["slave"].summary()
     assert master_seg["count"] > 200 and slave_seg["count"] > 200  # 8 s at 100 Hz, after discovery
     assert slave_seg["loss"] < 0.1
-    assert 1.0 < slave_seg["mean_ms"] - master_seg["mean_ms"] < 6.0  # the link, twice
+    # The link, twice, and its gateways (as in test_two_hosts' nominal test).
+    assert 1.0 < link_part_ms(master_seg, slave_seg) < 6.0, (master_seg, slave_seg)
     # A sanity bound only (a probe not back in 1 s counts as lost): the maximum is host
     # scheduling on a shared machine (130 ms once while another graph started beside it).
     assert slave_seg["max_ms"] < 1000.0

@@ -7,7 +7,7 @@ import subprocess
 
 import numpy as np
 import pytest
-from system_helpers import requires_root, run_teleop
+from system_helpers import link_part_ms, requires_root, run_teleop
 
 from tablis_teleop.analysis.delay import load_delay_samples
 from tablis_teleop.demo import scheduled_stalls, seed_with_stall
@@ -32,10 +32,11 @@ def test_nominal_link_adds_about_a_ping_and_no_spikes(tmp_path):
     samples, bag = _run(tmp_path, "nominal", 5)
     master, slave = samples["master"].summary(), samples["slave"].summary()
     assert master["count"] > 300 and slave["count"] > 300
-    # The slave segment crosses the link twice (profile: 1 ms each way). Medians:
-    # one scheduler stall of this wall-clock run moves a 5 s mean by milliseconds
-    # (CI saw a local master segment at 8.0 ms mean).
-    assert 1.0 < slave["p50_ms"] - master["p50_ms"] < 6.0
+    # The link part of the slave segment (system_helpers.link_part_ms): two crossings
+    # of 1 ms (profile) and four gateway passes (sign or verify, one DDS hop more;
+    # 0.3-0.8 ms each measured on an idle 2-core machine). Medians: one scheduler stall of this wall-clock run
+    # moves a 5 s mean by milliseconds (CI saw a local master segment at 8.0 ms mean).
+    assert 1.0 < link_part_ms(master, slave) < 6.0, (master, slave)
     # No interference-sized delays: at most a stray scheduler stall of this
     # 2-core machine (one probe in 200), never a stall's sawtooth.
     rtt_ms = samples["slave"].rtt_s * 1e3

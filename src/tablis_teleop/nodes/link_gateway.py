@@ -90,7 +90,8 @@ from tablis_teleop.core.network.signing import (
     split_frame,
 )
 from tablis_teleop.link_key import read_key
-from tablis_teleop.nodes.base import EXIT_CONFIG_ERROR, RELIABLE_QOS, STREAM_QOS
+from tablis_teleop.nodes.base import EXIT_CONFIG_ERROR, RELIABLE_QOS, STREAM_QOS, make_executor
+from tablis_teleop.nodes.executor import LeanExecutor
 from tablis_teleop.nodes.link_services import ServiceRelay, parse_service
 from tablis_teleop.nodes.lockstep import LINK_QOS
 from tablis_teleop.nodes.params import declare_params
@@ -392,18 +393,18 @@ def main(args: list[str] | None = None) -> int:
     except ConfigError as exc:
         print(f"[ERROR] link_gateway: configuration error: {exc}", file=sys.stderr, flush=True)
         return EXIT_CONFIG_ERROR
-    executors = []
-    for node, ctx in ((local, local_ctx), (link, link_ctx)):
-        ex = SingleThreadedExecutor(context=ctx)
-        ex.add_node(node)
-        executors.append(ex)
-    gateway.wake_local = executors[0].wake
+    # The lean executor where it can serve the node (nodes/executor.py: ~0.3 ms of
+    # Python less per wake-up, paid twice per link crossing); the master's service
+    # server (a coroutine) and the slave's client keep the local node on the stock one.
+    executors = [make_executor(local), make_executor(link)]
+    if isinstance(executors[0], SingleThreadedExecutor):
+        gateway.wake_local = executors[0].wake
     thread = threading.Thread(target=_spin, args=(executors[1],), daemon=True)
     thread.start()
     code = 0
     try:
         while rclpy.ok(context=local_ctx):
-            executors[0].spin_once(timeout_sec=0.1)
+            _spin_once(executors[0], 0.1)
             if gateway.key_mismatch:
                 print(f"[ERROR] link_gateway: {gateway.key_mismatch}", file=sys.stderr, flush=True)
                 code = EXIT_CONFIG_ERROR
@@ -418,7 +419,14 @@ def main(args: list[str] | None = None) -> int:
     return code
 
 
-def _spin(executor: SingleThreadedExecutor) -> None:
+def _spin_once(executor: LeanExecutor | SingleThreadedExecutor, timeout_s: float) -> None:
+    if isinstance(executor, LeanExecutor):
+        executor.spin_once(round(timeout_s * 1e9))
+    else:
+        executor.spin_once(timeout_sec=timeout_s)
+
+
+def _spin(executor: LeanExecutor | SingleThreadedExecutor) -> None:
     with contextlib.suppress(ExternalShutdownException, KeyboardInterrupt, ShutdownException):
         executor.spin()
 
