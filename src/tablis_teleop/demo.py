@@ -62,6 +62,15 @@ def seed_with_stall(profile_name: str, begin_s: float, end_s: float, min_ms: flo
     return 0
 
 
+def delay_demo_seed(profile_name: str, duration_s: float) -> int:
+    """The link seed of a delay-prober demo run: a stall inside its ``duration_s``.
+
+    The run arms the link's schedule at readiness, so stall times count from
+    there; the stall is kept clear of the run's first and last seconds.
+    """
+    return seed_with_stall(profile_name, min(2.0, duration_s / 4), max(1.0, duration_s - 2.0))
+
+
 def scheduled_stalls(profile_name: str, seed: int, end_s: float) -> list[tuple[float, float]]:
     """(start s, length ms) of the stalls the emulator will inject in [0, end_s)."""
     profile = load_profile(CONFIG_DIR / "netem" / f"{profile_name}.yaml")
@@ -171,9 +180,8 @@ def _delay_part(links: list[str] | None, duration_s: float, out_dir: Path) -> in
     for link in links:
         print(f"\n=== {graph} under link profile {link!r} for {duration_s:g} s ===")
         bag = out_dir / f"bag-{link}"
-        # Hosts are ready ~4-8 s after the emulator starts: put a stall in the run.
-        seed = seed_with_stall(link, 10.0, 6.0 + duration_s)
-        stalls = scheduled_stalls(link, seed, 10.0 + duration_s)
+        seed = delay_demo_seed(link, duration_s)
+        stalls = scheduled_stalls(link, seed, duration_s)
         if stalls:
             print(f"link seed {seed}: the emulator injects stalls at "
                   + ", ".join(f"{t:.1f} s ({ms:.0f} ms)" for t, ms in stalls))  # fmt: skip
