@@ -199,3 +199,23 @@ def test_estop_drops_every_force_term_keeps_weight_limits_and_damps():
     np.testing.assert_allclose(stopped.tau_total_nm, total)
     ctl.set_estop(False)
     assert np.abs(ctl.step(2 * DT, DT, q, v).wrenches).max() > 1.0
+
+
+@pytest.mark.parametrize("lock", [True, False])
+def test_the_foot_lock_acts_in_double_stance_only_when_enabled(lock):
+    ctl = HapticController(MASTER, _only(floor=True, lock=lock))
+    q = MASTER.q_home_rad.copy()
+    for side in ("left", "right"):  # both pedals pressed into the floor: double stance
+        q[TABLIS.joint_names.index(f"{side}_knee_pitch")] -= 0.05
+    ctl.step(0.0, DT, q, np.zeros(27))
+    q[TABLIS.joint_names.index("left_hip_roll")] += 0.03  # the left foot slides sideways
+    out = ctl.step(DT, DT, q, np.zeros(27))
+    assert out.master.foot_contact == (True, True)
+    left, right = (
+        out.haptic.limbs[LIMBS.index(f)].f_friction[:3] for f in ("left_foot", "right_foot")
+    )
+    if lock:  # both feet are pulled back towards the offset they landed with
+        assert left[1] < -10.0 and right[1] > 10.0, (left, right)
+    else:
+        np.testing.assert_array_equal(left, 0.0)
+        np.testing.assert_array_equal(right, 0.0)

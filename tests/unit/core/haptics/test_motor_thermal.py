@@ -134,3 +134,15 @@ def test_held_out_duty_cycle_settles_where_its_rms_current_would():
     assert float(last_period.mean()) == pytest.approx(rms_steady_c, abs=0.2)
     assert np.ptp(last_period) < 1.0  # small ripple
     assert last_period.max() < _steady_winding_c(6.0, True) - 15.0  # well below always-on
+
+
+def test_reset_brings_every_motor_back_to_ambient_with_no_current():
+    model = MotorThermalModel((EC90_FLAT_260W, EC90_FLAT_260W), (False, True))
+    for _ in range(200):
+        model.step(np.array([6.0, 3.0]), 0.5)
+    assert model.winding_c.min() > ThermalConfig().ambient_c + 1.0
+    model.reset()
+    np.testing.assert_array_equal(model.winding_c, [ThermalConfig().ambient_c] * 2)
+    np.testing.assert_array_equal(model.housing_c, [ThermalConfig().ambient_c] * 2)
+    # The controller reports the last currents in its thermal state: none after a reset.
+    np.testing.assert_array_equal(model.current_a, [0.0, 0.0])
