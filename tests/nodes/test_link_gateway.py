@@ -88,6 +88,7 @@ def test_messages_cross_signed_and_arrive_unchanged(ros, pair):
     # The latched mode is sent again with each hello: a late subscriber gets it.
     late = ros.collect(TeleopMode, "/m" + MODE, QOS_CLASSES["mode"])
     assert ros.spin_until(lambda: late, 3.0)
+    assert late[-1].state == TeleopMode.ESTOP
 
 
 def test_unsigned_forged_and_replayed_frames_are_counted_and_dropped(ros, pair, tmp_path):

@@ -382,7 +382,8 @@ def test_reset_with_an_initial_pose():
     # A COM outside the PSR starts at the nearest point of the COM hull (0.02 m inside).
     assist.reset(make_targets((0.0, 0.01, 0.85), (0.1, -0.12, 0.0), (0.1, 0.12, 0.0)))
     out, _ = assist.step(2.0, DT, start, None)
-    assert out.com.position_m[0] >= 0.1 - 0.09 + 0.02 - 1e-12
+    # (the hull of the two soles' safe regions: its back edge at x = 0.1 - 0.09 + 0.02).
+    np.testing.assert_allclose(out.com.position_m, [0.03, 0.01, 0.85], atol=1e-6)
     assert assist.counters.rejected_inputs == 0
 
 

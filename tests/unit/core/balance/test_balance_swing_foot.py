@@ -66,6 +66,8 @@ def test_tilt_limit_keeps_every_sole_corner_above_the_floor(height, direction, y
     reach = float(np.max(np.linalg.norm(corners, axis=1)))
     theta = tilt_limit_rad(height, reach, math.radians(30), 0.5)
     assert 0.0 <= theta <= math.radians(30) + 1e-12
+    # The largest tilt that keeps L sin(theta) <= 0.5 h, up to the 30 deg cap: not less.
+    assert theta == pytest.approx(min(math.radians(30), math.asin(min(1.0, 0.5 * height / reach))))
     tilt = Rotation.from_rotvec(theta * np.array([math.cos(direction), math.sin(direction), 0.0]))
     rotation = Rotation.from_euler("z", yaw) * tilt
     assert (rotation.apply(corners)[:, 2] + height).min() >= -1e-12

@@ -73,6 +73,10 @@ def test_displacements_are_scaled_human_to_robot(talos: RobotModel) -> None:
 def test_rotations_are_relative_in_world_axes(talos: RobotModel) -> None:
     robot0 = targets_from_posture(talos, talos.q_initial)
     op0 = _operator_initial()
+    # An initial hand rotation that does not commute with the yaw (a pure yaw would make
+    # the world-axes and body-axes formulas agree).
+    rolled = pin.exp3(np.array([0.4, 0.0, 0.0]))
+    op0 = dataclasses.replace(op0, left_hand=FrameTarget(op0.left_hand.position_m, rolled))
     yaw30 = pin.exp3(np.array([0.0, 0.0, math.radians(30.0)]))
     moved = dataclasses.replace(
         op0, left_hand=FrameTarget(op0.left_hand.position_m, yaw30 @ op0.left_hand.rotation)

@@ -282,7 +282,15 @@ def test_joint_limits_are_never_exceeded(talos: RobotModel, ik: WholeBodyIK) -> 
             result = ik.solve(q, targets, 1)
             q = result.q
             assert _within_limits(talos, q) and np.all(np.isfinite(q))
-        assert result.joints_at_limit >= 0
+    # Without the damping near the limits, the clip and the re-solve must hold them.
+    undamped = WholeBodyIK(talos, dataclasses.replace(ik.config, joint_limit_weighting=False))
+    q, hit = talos.q_initial.copy(), 0
+    for _ in range(60):
+        result = undamped.solve(q, targets, 1)
+        q = result.q
+        assert _within_limits(talos, q) and np.all(np.isfinite(q))
+        hit = max(hit, result.joints_at_limit)
+    assert hit > 0  # the last random targets drive joints onto their limits
 
 
 def test_high_weight_constraints_win_over_low_weight_ones(

@@ -82,8 +82,10 @@ def test_stalls_and_outages_belong_to_the_link_not_the_stream():
     runs = [_deliveries(link, 5000) for link in links]
     assert runs[0] == runs[1]  # no jitter: only the shared stalls and outage shape them
     lost = [k for k, due in enumerate(runs[0]) if due is None]
-    assert lost[0] * P == 3_000_000_000 - 98_000_000 or lost[0] * P >= 2_900_000_000
-    assert max(lost) * P < 4_000_000_000
+    # Every send inside the outage [3, 4) s is lost; a send up to one stall (100 ms)
+    # before it may be too (its delivery falls into the outage); none after it.
+    assert all(runs[0][k] is None for k in range(3_000_000_000 // P, 4_000_000_000 // P))
+    assert all(2_900_000_000 <= k * P < 4_000_000_000 for k in lost), lost[:3]
     delays = [due - k * P for k, due in enumerate(runs[0]) if due is not None]
     assert max(delays) > 90_000_000  # a stall delays samples by up to its length
 

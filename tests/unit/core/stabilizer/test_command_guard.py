@@ -73,7 +73,9 @@ def test_locked_joints_may_be_listed(robot):
         positions_rad=np.concatenate([command.positions_rad, np.zeros(len(locked))]),
         velocities_radps=np.zeros(robot.n_joints + len(locked)),
     )  # fmt: skip
-    guard.accept(command)
+    valid = guard.accept(command)
+    # The locked joints' zeros are ignored: the model's joints are the command's.
+    np.testing.assert_allclose(valid.q, robot.q_initial)
 
 
 @pytest.mark.parametrize(
