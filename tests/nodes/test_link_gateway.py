@@ -67,7 +67,7 @@ def pair(ros, tmp_path):
 
 
 def test_messages_cross_signed_and_arrive_unchanged(ros, pair):
-    master, _slave, _ = pair
+    master, slave, _ = pair
     at_slave = ros.collect(DelayProbe, "/s" + PROBE, QOS_CLASSES["probe"])
     at_master = ros.collect(TeleopMode, "/m" + MODE, QOS_CLASSES["mode"])
     send = ros.publisher(DelayProbe, "/m" + PROBE, QOS_CLASSES["probe"])
@@ -89,6 +89,10 @@ def test_messages_cross_signed_and_arrive_unchanged(ros, pair):
     late = ros.collect(TeleopMode, "/m" + MODE, QOS_CLASSES["mode"])
     assert ros.spin_until(lambda: late, 3.0)
     assert late[-1].state == TeleopMode.ESTOP
+    # ... and it is sent again every hello period (0.5 s) on the reliable stream, for a
+    # peer that started after it (no new mode sample is published meanwhile).
+    before = slave.sent["reliable"]
+    assert ros.spin_until(lambda: slave.sent["reliable"] - before >= 2, 5.0)
 
 
 def test_unsigned_forged_and_replayed_frames_are_counted_and_dropped(ros, pair, tmp_path):
