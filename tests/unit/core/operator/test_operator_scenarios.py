@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import functools
 import math
+import os
 
 import numpy as np
 import pytest
@@ -47,12 +48,17 @@ def _run(scenario: Scenario, dt_s: float = DT_S):
 START_S = 1.0  # shorter than the default standing start, to keep the tests fast
 
 
-@functools.cache
-def _cached(name: str):
+def _computed(name: str):
     """(scenario, times since the motion started, poses, forces) with default parameters."""
     scenario = make_scenario(name, {"start_s": START_S})
     times, poses, forces = _run(scenario)
     return scenario, times - START_S, poses, forces
+
+
+# One run per scenario for the whole module, except under mutation testing (mutmut sets
+# MUTANT_UNDER_TEST): there a cached run would count as called by the first test only,
+# so a mutant would never meet the later tests that assert on it.
+_cached = _computed if os.environ.get("MUTANT_UNDER_TEST") else functools.cache(_computed)
 
 
 @pytest.fixture(params=sorted(SCENARIOS))
