@@ -48,7 +48,7 @@ def _spin_both(ros, lean: LeanExecutor, predicate, timeout_s: float = 10.0) -> b
     while time.monotonic() < deadline:
         if predicate():
             return True
-        lean.spin_once(5_000_000)
+        lean.spin_once(timeout_sec=0.005)
         ros.executor.spin_once(timeout_sec=0.005)
     return predicate()
 
@@ -86,7 +86,7 @@ def test_a_batching_executor_drains_every_queued_message_in_one_wake_up(ros):
         for k in range(8):
             pub.publish(Int32(data=k))
         time.sleep(0.3)  # all eight queued in the node's readers (depth 20)
-        lean.spin_once(100_000_000)
+        lean.spin_once(timeout_sec=0.1)
         assert [deserialize_message(b, Int32).data for b in node.raw] == list(range(8))
     finally:
         lean.shutdown()

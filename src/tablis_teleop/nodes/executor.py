@@ -51,7 +51,7 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerGuardCondition
 from rclpy.subscription import Subscription
 
-WAIT_TIMEOUT_NS = 100_000_000  # re-check the context at least every 0.1 s
+WAIT_TIMEOUT_S = 0.1  # re-check the context at least every 0.1 s
 # rclpy's default handlers on every endpoint: a log line only (module doc).
 _UNSERVED_EVENTS = (
     QoSSubscriptionEventType.RCL_SUBSCRIPTION_REQUESTED_INCOMPATIBLE_QOS,
@@ -98,13 +98,17 @@ class LeanExecutor:
         context = node.context
         batch_s = self.batch_period_s
         while context.ok():
-            self.spin_once(WAIT_TIMEOUT_NS)
+            self.spin_once(WAIT_TIMEOUT_S)
             if batch_s:
                 time.sleep(batch_s)
         raise ExternalShutdownException()
 
-    def spin_once(self, timeout_ns: int) -> None:
-        """Wait up to ``timeout_ns`` and run every callback that became ready."""
+    def spin_once(self, timeout_sec: float) -> None:
+        """Wait up to ``timeout_sec`` and run every callback that became ready.
+
+        The argument is rclpy's executors' (``Executor.spin_once(timeout_sec=...)``),
+        so a caller may hold either kind.
+        """
         node = self._node
         subs, timers, services = list(node.subscriptions), list(node.timers), list(node.services)
         events = [
@@ -129,7 +133,7 @@ class LeanExecutor:
         for event in events:
             event.add_to_wait_set(ws)
         ws.add_guard_condition(self._sigint.handle)
-        ws.wait(timeout_ns)
+        ws.wait(round(timeout_sec * 1e9))
         if not node.context.ok():
             raise ExternalShutdownException()
         if timers:

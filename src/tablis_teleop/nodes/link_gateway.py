@@ -404,7 +404,7 @@ def main(args: list[str] | None = None) -> int:
     code = 0
     try:
         while rclpy.ok(context=local_ctx):
-            _spin_once(executors[0], 0.1)
+            executors[0].spin_once(timeout_sec=0.1)
             if gateway.key_mismatch:
                 print(f"[ERROR] link_gateway: {gateway.key_mismatch}", file=sys.stderr, flush=True)
                 code = EXIT_CONFIG_ERROR
@@ -417,13 +417,6 @@ def main(args: list[str] | None = None) -> int:
                 ctx.try_shutdown()
         thread.join(timeout=2.0)
     return code
-
-
-def _spin_once(executor: LeanExecutor | SingleThreadedExecutor, timeout_s: float) -> None:
-    if isinstance(executor, LeanExecutor):
-        executor.spin_once(round(timeout_s * 1e9))
-    else:
-        executor.spin_once(timeout_sec=timeout_s)
 
 
 def _spin(executor: LeanExecutor | SingleThreadedExecutor) -> None:
