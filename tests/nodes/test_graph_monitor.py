@@ -77,3 +77,31 @@ def test_a_watched_output_is_let_go_after_its_first_message_and_clock_is_read_at
         return monitor._sim_time_s == 3.5
 
     assert ros.spin_until(sim_time_reported, timeout_s=5.0)
+
+
+def test_sim_log_times_are_the_host_clock_at_reception(ros, tmp_path):
+    """log_time sim: every message is logged at the newest /clock sample, 0 before one."""
+    bag = tmp_path / "bag"
+    monitor = ros.add(GraphMonitor, parameter_overrides=[
+        Parameter("bag_path", value=str(bag)),
+        Parameter("record_nodes", value=["/talker"]),
+        Parameter("log_time", value="sim"),
+        Parameter("report_period_s", value=0.1),
+    ])  # fmt: skip
+    talker = ros.add(lambda **kw: Node("talker", **kw))
+    pub = talker.create_publisher(String, TOPIC, 10)
+    clock = talker.create_publisher(Clock, "/clock", 10)
+    assert ros.spin_until(
+        lambda: {TOPIC, "/clock"} <= monitor._recorded and pub.get_subscription_count() == 1,
+        timeout_s=10.0,
+    )
+    pub.publish(String(data="before"))
+    ros.spin_for(0.2)
+    for k in range(1, 6):  # clock at k + 0.5 s, then one message
+        clock.publish(Clock(clock=Time(sec=k, nanosec=500_000_000)))
+        ros.spin_for(0.1)
+        pub.publish(String(data=f"at{k}"))
+        ros.spin_for(0.1)
+    monitor.destroy_node()
+    logged = {m.data: t for _h, topic, t, m in read_topics(bag, (TOPIC,)) if topic == TOPIC}
+    assert logged == {"before": 0, **{f"at{k}": k * 10**9 + 500_000_000 for k in range(1, 6)}}

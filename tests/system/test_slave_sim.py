@@ -6,9 +6,11 @@ import itertools
 import re
 
 import pytest
+from rosbags.highlevel import AnyReader
 from system_helpers import run_teleop
 
 from tablis_teleop.analysis.bags import read_topics
+from tablis_teleop.orchestrator.recorder import project_typestore
 
 pytestmark = pytest.mark.slow
 
@@ -47,3 +49,10 @@ def test_slave_sim_graph_stands_in_lockstep_and_records(tmp_path):
     # t = 0 is offered repeatedly until the chain is up; then one control period per sample.
     stamps = sorted({s.header.stamp.sec * 10**9 + s.header.stamp.nanosec for s in sensors})
     assert {b - a for a, b in itertools.pairwise(stamps)} == {2_000_000}
+
+    # The bag's timeline is the run's sim time (log time = the sim clock at
+    # reception), not the wall time the run took: rosbags reads it back.
+    with AnyReader([bag / "local"], default_typestore=project_typestore()) as reader:
+        start_s, duration_s = reader.start_time * 1e-9, reader.duration * 1e-9
+    assert 0.0 <= start_s < 0.5, start_s
+    assert 2.9 <= start_s + duration_s <= float(match["sim"]) + 0.01, (start_s, duration_s)

@@ -16,8 +16,17 @@ that host's bag has), and writes a rosbag2 MCAP
 bag; ``recording_stats.json`` beside it has per-topic received and
 DDS-reported lost counts.
 
+Log times. With ``log_time: sim`` (the orchestrator sets it in lockstep runs)
+each message is logged at the host's sim clock when the recorder received it
+(the newest ``/clock`` sample seen, as ``ros2 bag record --use-sim-time``
+does; 0 before the first), so a bag's timeline is the run's sim duration in
+Foxglove, ``rosbags`` and ``ros2 bag``. Within a 10 ms batch a message may be
+logged a step after its own stamp; the stamps in the messages are exact, and
+the wall times stay in their trace stamps. ``log_time: wall``: reception wall
+time.
+
 Parameters: expected_outputs (topics whose first message is reported),
-bag_path, record_nodes, skip_topics, report_period_s. Wall clock only. Messages are
+bag_path, record_nodes, skip_topics, log_time, report_period_s. Wall clock only. Messages are
 served in 10 ms batches (``EXECUTOR_BATCH_S``): a recorder needs no lower
 latency, and one wake-up per batch costs far less CPU than one per message.
 
@@ -42,7 +51,7 @@ from tablis_teleop.core.config import param
 from tablis_teleop.nodes.base import run_node, wall_ns
 from tablis_teleop.nodes.on_demand import OnDemandReader, helper_node
 from tablis_teleop.nodes.params import declare_params
-from tablis_teleop.orchestrator.recorder import BagRecorder
+from tablis_teleop.orchestrator.recorder import BagRecorder, clock_ns_from_cdr
 
 _RECORD_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=200, reliability=ReliabilityPolicy.BEST_EFFORT
@@ -58,6 +67,11 @@ class GraphMonitorConfig:
     bag_path: str = param("", "rosbag2 directory to write; empty: do not record")
     record_nodes: tuple[str, ...] = param((), "record only topics published by these nodes")
     skip_topics: tuple[str, ...] = param((), "never record these (another host's bag has them)")
+    log_time: str = param(
+        "wall",
+        "bag log times: reception wall time, or the host's sim clock at reception",
+        choices=("wall", "sim"),
+    )
     report_period_s: float = param(0.25, "discovery poll period (s)", lo=0.05, hi=10.0)
 
 
@@ -89,6 +103,9 @@ class GraphMonitor(Node):
         self._last_report = ""
         self._sim_time_s: float | None = None
         self._last_sim_report = -1.0
+        # Sim-time log times: the newest sample of this host's clock (remapped /clock).
+        self._clock_topic = self.resolve_topic_name("/clock")
+        self._log_clock_ns: int | None = 0 if self.config.log_time == "sim" else None
         # Lockstep runs: the orchestrator measures run length in sim time.
         self._clock_reader = OnDemandReader(helper_node(self), ClockMsg, "/clock")
         self._timer = self.create_timer(self.config.report_period_s, self._poll)
@@ -109,7 +126,8 @@ class GraphMonitor(Node):
         record = self.recorder is not None and self._wanted(topic)
         if record and not self.recorder.add_topic(topic, type_name):
             record = False
-        if not record and topic not in self.config.expected_outputs:
+        clock = self._log_clock_ns is not None and topic == self._clock_topic
+        if not record and not clock and topic not in self.config.expected_outputs:
             return
         if record:
             self._recorded.add(topic)
@@ -125,11 +143,18 @@ class GraphMonitor(Node):
         )  # fmt: skip
 
     def _on_message(self, topic: str, data: bytes, record: bool) -> None:
-        if record:
+        if self._log_clock_ns is not None:
+            if topic == self._clock_topic:
+                clock_ns = clock_ns_from_cdr(data)
+                if clock_ns is not None:
+                    self._log_clock_ns = max(self._log_clock_ns, clock_ns)
+            if record:
+                self.recorder.write(topic, self._log_clock_ns, data)
+        elif record:
             self.recorder.write(topic, wall_ns(), data)
         if topic in self.config.expected_outputs and topic not in self._outputs_seen:
             self._outputs_seen.add(topic)
-            if not record:  # watched for readiness only: let go at the next poll
+            if not record and topic != self._clock_topic:  # readiness only: let go at next poll
                 self._watch_done.add(topic)  # (not here: the executor may still drain it)
             self._report()
 

@@ -10,6 +10,7 @@ installed ``.msg`` files, so the MCAP schemas are complete.
 from __future__ import annotations
 
 import json
+import struct
 from pathlib import Path
 
 from rosbags.rosbag2 import StoragePlugin, Writer
@@ -48,6 +49,20 @@ def project_typestore(msg_dir: Path | None = None) -> Typestore:
     return store
 
 
+def clock_ns_from_cdr(data: bytes) -> int | None:
+    """The time of a serialized ``rosgraph_msgs/Clock`` in ns; None if it is not one.
+
+    CDR: a 4-byte encapsulation header (byte 1 is 1 for little endian), then
+    ``int32 sec`` and ``uint32 nanosec``. Negative times are not sim times.
+    """
+    if len(data) < 12 or data[1] not in (0, 1):
+        return None
+    sec, nanosec = struct.unpack("<iI" if data[1] == 1 else ">iI", data[4:12])
+    if sec < 0 or nanosec >= 1_000_000_000:
+        return None
+    return sec * 1_000_000_000 + nanosec
+
+
 class BagRecorder:
     """Appends serialized messages to a new rosbag2 MCAP bag at ``path``."""
 
@@ -80,7 +95,7 @@ class BagRecorder:
         return True
 
     def write(self, topic: str, stamp_ns: int, data: bytes) -> None:
-        """Write one serialized message received at ``stamp_ns`` (wall time)."""
+        """Write one serialized message logged at ``stamp_ns`` (wall or sim time, ns)."""
         if self._closed:
             return
         self._writer.write(self._connections[topic], stamp_ns, data)

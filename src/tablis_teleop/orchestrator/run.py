@@ -364,6 +364,8 @@ def make_plan(options: RunOptions) -> Plan:
         }
         if options.record is not None:
             monitor_params["bag_path"] = str(options.record / host)
+            # Lockstep: the bag's timeline is the host's sim clock (graph_monitor).
+            monitor_params["log_time"] = "sim" if graph.clock == "lockstep" else "wall"
             if graph.multi_host:
                 monitor_params["record_nodes"] = [n.fqn for n in on_host]
                 # What a gateway brings from the other host is in that host's bag.
