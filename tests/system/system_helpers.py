@@ -21,6 +21,8 @@ def teleop_env(**extra: str) -> dict[str, str]:
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(FIXTURES), env.get("PYTHONPATH")]))
     env["NO_COLOR"] = "1"
+    # Every node line in the output: the tests assert on what the nodes say.
+    env["TABLIS_VERBOSE"] = "1"
     env.update(extra)
     return env
 

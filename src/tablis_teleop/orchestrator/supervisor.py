@@ -1,5 +1,11 @@
 """Node processes: start, prefix their logs, restart per policy, stop the tree.
 
+Every line a node prints goes to ``RUN/logs/NAME.log``. On the terminal
+(:class:`LogSink`) a node's lines show only with ``verbose``; without it the
+terminal shows the orchestrator's messages, the nodes' warnings and errors,
+their ``summary:`` lines, and the last lines of the log of a node that exits
+with an error.
+
 Each node runs as ``[ip netns exec NS] python -m MODULE --ros-args ...`` in
 its own session (so a signal reaches it and anything it spawned), with
 ``PR_SET_PDEATHSIG`` so it dies with the orchestrator even after a SIGKILL.
@@ -25,6 +31,14 @@ from tablis_teleop.orchestrator.graph import RestartPolicy
 
 _PR_SET_PDEATHSIG = 1
 _COLOURS = (36, 32, 33, 35, 34, 31, 96, 92, 93, 95, 94)
+# Node lines shown on the terminal without verbose (rclpy prints "[WARN] text").
+_ALWAYS_SHOWN = ("[WARN]", "[ERROR]", "[FATAL]")
+FAILED_TAIL_LINES = 15
+
+
+def shown_without_verbose(text: str) -> bool:
+    """A node line worth the terminal by default: a warning, an error or a summary."""
+    return text.startswith(_ALWAYS_SHOWN) or "summary:" in text
 
 
 def _die_with_parent() -> None:
@@ -35,10 +49,13 @@ def _die_with_parent() -> None:
 class LogSink:
     """Writes prefixed lines to the terminal (coloured only on a TTY) and per-node files."""
 
-    def __init__(self, log_dir: Path, stream: IO[str] | None = None) -> None:
+    def __init__(self, log_dir: Path, stream: IO[str] | None = None,
+                 verbose: bool = True) -> None:  # fmt: skip
         self.log_dir = log_dir
         self.stream = stream or sys.stdout
+        self.verbose = verbose
         self.colour = self.stream.isatty() and os.environ.get("NO_COLOR") is None
+        self.progress: object | None = None  # a RunProgress while one is shown
         self._lock = threading.Lock()
         self._width = 12
         log_dir.mkdir(parents=True, exist_ok=True)
@@ -47,18 +64,38 @@ class LogSink:
         """Widen the prefix column for ``name``."""
         self._width = max(self._width, len(name))
 
+    def node_line(self, name: str, text: str, index: int = 0) -> None:
+        """A line of node ``name``'s output: on the terminal if verbose or important."""
+        if self.verbose or shown_without_verbose(text):
+            self.line(name, text, index)
+
     def line(self, name: str, text: str, index: int = 0) -> None:
         """Print one line of ``name``'s output."""
         prefix = f"[{name}]".ljust(self._width + 2)
         if self.colour:
             prefix = f"\033[{_COLOURS[index % len(_COLOURS)]}m{prefix}\033[0m"
         with self._lock:
+            if self.progress is not None and self.progress.print(f"{prefix} {text}"):
+                return
             self.stream.write(f"{prefix} {text}\n")
             self.stream.flush()
 
     def info(self, text: str) -> None:
         """Print an orchestrator message."""
         self.line("teleop", text, index=-1)
+
+    def failed_tail(self, name: str, index: int = 0) -> None:
+        """Without verbose: the last lines of a failed node's log, so the cause shows."""
+        if self.verbose:
+            return
+        path = self.log_dir / f"{name}.log"
+        try:
+            lines = path.read_text(errors="replace").splitlines()[-FAILED_TAIL_LINES:]
+        except OSError:
+            return
+        self.info(f"last {len(lines)} lines of {path}:")
+        for text in lines:
+            self.line(name, text, index)
 
 
 @dataclass
@@ -101,7 +138,7 @@ class ManagedProcess:
                 log_file.write(text + "\n")
                 if self.on_line is not None and self.on_line(self.name, text):
                     continue
-                self.sink.line(self.name, text, self.index)
+                self.sink.node_line(self.name, text, self.index)
 
     @property
     def running(self) -> bool:
@@ -127,6 +164,9 @@ class ManagedProcess:
         if code is None:
             return
         self.exit_codes.append(code)
+        if code > 0:  # an error exit (not a signal: a killed node's last lines say nothing)
+            self.join_logs()  # the pump drains the dead process' last lines first
+            self.sink.failed_tail(self.name, self.index)
         wants_restart = self.restart.policy == "always" or (
             self.restart.policy == "on-failure" and code != 0
         )
