@@ -2,8 +2,11 @@
 
     teleop run --graph NAME [--link PROFILE] [--duration S] [--record BAG]
                [--set NODE.KEY=VALUE ...] [--robot R] [--scenario S] [--dry-run]
+               [--foxglove [PORT]]
     teleop demo [--graph G] [--link PROFILE ...] [--scenario S] [--duration S]
+                [--foxglove [PORT]]
     teleop analyze BAG [--out DIR]       # metrics.json + figures + report.html
+    teleop analyze A B [--out DIR]       # A vs B: one table, overlaid figures (A/compare_B)
     teleop bench NAME [ARGS...]          # tablis_teleop.benchmarks.NAME
     teleop graphs                        # list the graphs in config/graphs
     teleop keygen PATH                   # a new link key (mode 0600) for two-host runs
@@ -68,6 +71,14 @@ def _add_run_args(p: argparse.ArgumentParser) -> None:
         help="inject a fault: kill:NODE@T (SIGKILL; restart per policy) or freeze:NODE@T+D "
         "(SIGSTOP, SIGCONT D wall s later); T in sim s (lockstep); repeatable",
     )
+    _add_foxglove_arg(p)
+    p.add_argument(
+        "--verbose",
+        action="store_true",
+        default=os.environ.get("TABLIS_VERBOSE", "") == "1",
+        help="every node line on the terminal too (default: warnings, errors and summaries; "
+        "all lines are in RUN/logs/NODE.log; TABLIS_VERBOSE=1 sets it)",
+    )
     p.add_argument(
         "--peer-timeout",
         type=float,
@@ -75,6 +86,15 @@ def _add_run_args(p: argparse.ArgumentParser) -> None:
         dest="peer_timeout_s",
         help="how long --only-host waits for the peer host (s)",
     )
+
+
+def _add_foxglove_arg(p: argparse.ArgumentParser) -> None:
+    from tablis_teleop.orchestrator.live_view import DEFAULT_PORT
+
+    p.add_argument("--foxglove", nargs="?", type=int, const=DEFAULT_PORT, default=None,
+                   dest="foxglove_port", metavar="PORT",
+                   help=f"serve a live view on ws://127.0.0.1:PORT (Foxglove; default "
+                   f"{DEFAULT_PORT}, 0 = a free port, printed); one-host graphs only")  # fmt: skip
 
 
 def _options(args: argparse.Namespace):
@@ -85,7 +105,7 @@ def _options(args: argparse.Namespace):
         sets=tuple(args.sets), robot=args.robot, scenario=args.scenario, domain_id=args.domain_id,
         readiness_timeout_s=args.readiness_timeout_s, seed=args.seed, only_host=args.only_host,
         addresses=tuple(args.addresses), peer_timeout_s=args.peer_timeout_s, key=args.key,
-        faults=tuple(args.faults),
+        faults=tuple(args.faults), foxglove_port=args.foxglove_port, verbose=args.verbose,
     )  # fmt: skip
 
 
@@ -97,6 +117,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.dry_run:
         print(yaml.safe_dump(plan.to_dict(), sort_keys=False), end="")
         return 0
+    from tablis_teleop.orchestrator.live_view import announce
+
+    announce(plan.nodes)
     return execute(plan)
 
 
@@ -105,7 +128,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
     from tablis_teleop.demo import run_demo
 
     return run_demo(links=args.link or None, duration_s=args.duration_s, graph=args.graph,
-                    scenario=args.scenario, out_dir=args.out)  # fmt: skip
+                    scenario=args.scenario, out_dir=args.out,
+                    foxglove_port=args.foxglove_port)  # fmt: skip
 
 
 def cmd_analyze(args: argparse.Namespace) -> int:
@@ -113,8 +137,13 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     from tablis_teleop.analysis.bags import BagError
     from tablis_teleop.analysis.report import analyze
 
+    if len(args.bag) > 2:
+        print(f"teleop analyze: one bag, or two to compare (got {len(args.bag)})", file=sys.stderr)
+        return 2
+    if len(args.bag) == 2:
+        return _analyze_compare(args.bag[0], args.bag[1], args.out)
     try:
-        result = analyze(args.bag, args.out)
+        result = analyze(args.bag[0], args.out)
     except BagError as exc:
         print(f"teleop analyze: {exc}", file=sys.stderr)
         return 2
@@ -123,6 +152,24 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     for fig in result.figures:
         if fig.skipped:
             print(f"teleop analyze: skipped figure {fig.spec.name}: {fig.skipped}", file=sys.stderr)
+    print(result.report.resolve())
+    return 0
+
+
+def _analyze_compare(bag_a: Path, bag_b: Path, out: Path | None) -> int:
+    """``teleop analyze A B``: the two runs side by side (analysis/compare_report.py)."""
+    from tablis_teleop.analysis.bags import BagError
+    from tablis_teleop.analysis.compare_report import compare_runs
+
+    try:
+        result = compare_runs(bag_a, bag_b, out)
+    except BagError as exc:
+        print(f"teleop analyze: {exc}", file=sys.stderr)
+        return 2
+    for warning in result.warnings:
+        print(f"teleop analyze: warning: {warning}", file=sys.stderr)
+    for name, reason in result.skipped:
+        print(f"teleop analyze: skipped figure {name}: {reason}", file=sys.stderr)
     print(result.report.resolve())
     return 0
 
@@ -184,10 +231,16 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--scenario", default=None, help="operator scenario (config/scenarios)")
     demo.add_argument("--out", type=Path, default=None, help="output directory "
                       "(default: runs/demo-<time>)")  # fmt: skip
+    _add_foxglove_arg(demo)
     demo.set_defaults(func=cmd_demo)
     analyze = sub.add_parser("analyze", help="metrics, figures and an HTML report of a bag")
-    analyze.add_argument("bag", type=Path, help="recording (teleop run --record BAG)")
-    analyze.add_argument("--out", type=Path, help="output directory (default: BAG/analysis)")
+    analyze.add_argument(
+        "bag", type=Path, nargs="+", metavar="BAG",
+        help="recording (teleop run --record BAG); two: compare A with B",
+    )  # fmt: skip
+    analyze.add_argument(
+        "--out", type=Path, help="output directory (default: BAG/analysis; A/compare_<B>)"
+    )
     analyze.set_defaults(func=cmd_analyze)
     bench = sub.add_parser("bench", help="run a benchmark command")
     bench.add_argument("name")

@@ -16,6 +16,9 @@ Other graphs (``--graph``):
   stabilizer -> humanoid sim on an operator scenario (``--scenario``,
   default ``walk_forward``, thesis Fig 3.17), with the lag table and report.
 
+``--foxglove [PORT]`` adds the live view (``teleop run --foxglove``) to the
+run; the two-host graphs refuse it (see ``orchestrator/live_view.py``).
+
 ``--scenario`` on a bilateral graph drives the virtual operator on TABLIS
 with that operator scenario (tablis_sim ``intent: scenario``).
 """
@@ -79,9 +82,14 @@ def scheduled_stalls(profile_name: str, seed: int, end_s: float) -> list[tuple[f
 
 def run_demo(links: list[str] | None = None, duration_s: float | None = None,
              graph: str | None = None, scenario: str | None = None,
-             out_dir: Path | None = None) -> int:  # fmt: skip
+             out_dir: Path | None = None, foxglove_port: int | None = None) -> int:  # fmt: skip
     """Run the demo (see module docstring); returns the exit code."""
     graph = graph or DEFAULT_GRAPH
+    if foxglove_port is not None:
+        from tablis_teleop.orchestrator.graph import load_graph
+        from tablis_teleop.orchestrator.live_view import live_view_spec
+
+        live_view_spec(load_graph(graph), foxglove_port)  # refuses two-host graphs (exit 2)
     if graph not in (*BILATERAL_GRAPHS, DELAY_GRAPH, "unilateral"):
         print(f"teleop demo: no demo for graph {graph!r} "
               f"(choose {', '.join((*BILATERAL_GRAPHS, DELAY_GRAPH, 'unilateral'))})")  # fmt: skip
@@ -95,16 +103,18 @@ def run_demo(links: list[str] | None = None, duration_s: float | None = None,
     if graph == DELAY_GRAPH:
         code = _delay_part(links, 15.0 if duration_s is None else duration_s, out_dir)
     elif graph == "unilateral":
-        code = _unilateral_part(out_dir, duration_s, scenario or UNILATERAL_SCENARIO)
+        code = _unilateral_part(out_dir, duration_s, scenario or UNILATERAL_SCENARIO,
+                                foxglove_port)  # fmt: skip
     else:
         link = (links or ["nominal"])[0]
-        code = _bilateral_part(graph, link, duration_s or BILATERAL_DURATION_S, scenario, out_dir)
+        code = _bilateral_part(graph, link, duration_s or BILATERAL_DURATION_S, scenario, out_dir,
+                               foxglove_port)  # fmt: skip
     print(f"\nbags and logs: {out_dir}")
     return code
 
 
 def _bilateral_part(graph: str, link: str, duration_s: float, scenario: str | None,
-                    out_dir: Path) -> int:  # fmt: skip
+                    out_dir: Path, foxglove_port: int | None = None) -> int:  # fmt: skip
     """The bilateral graph: run, record, analyse, print the report's path."""
     sets: tuple[str, ...] = ()
     if scenario:
@@ -120,12 +130,21 @@ def _bilateral_part(graph: str, link: str, duration_s: float, scenario: str | No
     options = RunOptions(graph=graph, link=link if graph == "bilateral_two_host" else None,
                          duration_s=duration_s, record=bag, sets=sets,
                          run_dir=out_dir / f"run-{graph}", seed=seed,
-                         readiness_timeout_s=180.0)  # fmt: skip
-    code = execute(make_plan(options))
+                         readiness_timeout_s=180.0, foxglove_port=foxglove_port)  # fmt: skip
+    code = _execute(options)
     if code != 0:
         print(f"teleop demo: the {graph} run failed (exit {code}); logs in {out_dir}")
         return code
     return _analyse(bag)
+
+
+def _execute(options: RunOptions) -> int:
+    """Plan and run ``options``, saying where the live view is (``--foxglove``)."""
+    from tablis_teleop.orchestrator.live_view import announce
+
+    plan = make_plan(options)
+    announce(plan.nodes)
+    return execute(plan)
 
 
 def _analyse(bag: Path) -> int:
@@ -148,7 +167,8 @@ def _analyse(bag: Path) -> int:
     return 1 if fallen else 0
 
 
-def _unilateral_part(out_dir: Path, duration_s: float | None, scenario: str) -> int:
+def _unilateral_part(out_dir: Path, duration_s: float | None, scenario: str,
+                     foxglove_port: int | None = None) -> int:  # fmt: skip
     from tablis_teleop.analysis.unilateral import unilateral_metrics
     from tablis_teleop.benchmarks.unilateral import format_table
     from tablis_teleop.core.kinematics.robot_model import load_robot
@@ -162,8 +182,9 @@ def _unilateral_part(out_dir: Path, duration_s: float | None, scenario: str) -> 
     )
     bag = out_dir / f"bag-unilateral-{scenario}"
     options = RunOptions(graph="unilateral", scenario=scenario, duration_s=duration_s, record=bag,
-                         run_dir=out_dir / "run-unilateral")  # fmt: skip
-    code = execute(make_plan(options))
+                         run_dir=out_dir / "run-unilateral",
+                         foxglove_port=foxglove_port)  # fmt: skip
+    code = _execute(options)
     if code != 0:
         print(f"teleop demo: the unilateral run failed (exit {code}); logs in {out_dir}")
         return code

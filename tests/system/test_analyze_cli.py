@@ -1,7 +1,10 @@
 """``teleop analyze`` on a real recording made by the orchestrator, end to end.
 
 Round trip: the bag opens with rosbags and with the mcap reader; the report
-renders in headless Chromium with every embedded figure a real image;
+and a comparison of the bag with a copy of itself render in headless
+Chromium (driven over CDP: no exception or console/log error, every figure
+decoded and laid out, the metric table has rows), every embedded figure a
+real image;
 metrics.json validates; a cut bag is analysed with a warning; a missing
 path, a file that is not MCAP, a metadata.yaml that does not parse and a
 recording with no readable message are refused in one line (exit 2),
@@ -13,10 +16,10 @@ import io
 import json
 import re
 import shutil
-import subprocess
 
 import numpy as np
 import pytest
+from chromium_cdp import HeadlessChromium, page_facts
 from mcap.reader import make_reader
 from PIL import Image
 from rosbags.highlevel import AnyReader
@@ -79,22 +82,47 @@ def test_analyze_writes_metrics_figures_and_report(bag, analysed):
     assert "Traceback" not in analysed.stderr
 
 
-def test_report_renders_in_headless_chromium(bag, analysed, tmp_path):
-    browser = shutil.which("chromium") or shutil.which("chromium-browser")
-    assert browser, "chromium is missing: run ./bringup_scripts/setup (as root with apt)"
+def _assert_renders(report, figures_dir) -> dict:
+    """Load ``report`` in headless Chromium (CDP): no error, every figure and table shown."""
+    with HeadlessChromium() as browser:
+        page = browser.open(report.as_uri())
+        errors = page.errors()
+        facts = page_facts(page)
+    assert errors == []
+    drawn = sorted(p.stem for p in figures_dir.glob("*.png"))
+    assert drawn and sorted(i["alt"] for i in facts["images"]) == drawn
+    for img in facts["images"]:
+        assert img["naturalWidth"] > 0 and img["naturalHeight"] > 0, img
+        assert img["shown"] and img["width"] > 0 and img["height"] > 0, img
+    assert facts["tables"]["metrics"]["shown"] and facts["tables"]["metrics"]["rows"] > 10
+    assert facts["scripts"] == 0 and facts["external"] == []
+    return facts
+
+
+def test_report_renders_in_headless_chromium(bag, analysed):
     report = bag / "analysis" / "report.html"
-    shot = tmp_path / "report.png"
-    subprocess.run([browser, "--headless", "--no-sandbox", "--disable-gpu", "--hide-scrollbars",
-                    f"--screenshot={shot}", "--window-size=1280,4000", report.as_uri()],
-                   capture_output=True, timeout=120, check=True)  # fmt: skip
-    pixels = _pixels(shot.read_bytes())
-    assert pixels.shape == (4000, 1280)
-    assert pixels.std() > 5.0 and (pixels < 200).mean() > 0.01  # not a blank page
+    facts = _assert_renders(report, bag / "analysis" / "figures")
+    assert facts["title"] == "TABLIS Teleop run: delay_probe_local"
+    assert facts["tables"]["run-summary"]["rows"] >= 8 and facts["tables"]["thesis"]["rows"] == 8
     images = re.findall(r"src='data:image/png;base64,([A-Za-z0-9+/=]+)'", report.read_text())
     assert images
     for data in images:
         figure = _pixels(base64.b64decode(data))
-        assert figure.size > 0 and figure.std() > 1.0
+        assert figure.size > 0 and figure.std() > 1.0  # a picture, not a blank
+
+
+def test_compare_report_renders_in_headless_chromium(bag, analysed, tmp_path):
+    other = tmp_path / "delay_b"
+    shutil.copytree(bag, other, ignore=shutil.ignore_patterns("analysis"))
+    out = tmp_path / "cmp"
+    proc = run_teleop("analyze", str(bag), str(other), "--out", str(out), timeout_s=180)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert proc.stdout.strip().splitlines()[-1] == str((out / "report.html").resolve())
+    facts = _assert_renders(out / "report.html", out / "figures")
+    assert [i["alt"] for i in facts["images"]] == ["delay"]  # the only signal of this graph
+    comparison = json.loads((out / "comparison.json").read_text())
+    mean = next(r for r in comparison["rows"] if r["key"] == "delay.segments.slave.mean_ms")
+    assert mean["difference"] == 0.0  # the same recording twice
 
 
 def test_cut_bag_is_analysed_with_a_warning(bag, tmp_path):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import itertools
 import re
+from pathlib import Path
 
 import pytest
 from rosbags.highlevel import AnyReader
@@ -24,11 +25,23 @@ SUMMARY = re.compile(
 def test_slave_sim_graph_stands_in_lockstep_and_records(tmp_path):
     """3 s of sim time (the orchestrator counts lockstep durations in sim time)."""
     bag = tmp_path / "bag"
-    result = run_teleop(
-        "run", "--graph", "slave_sim", "--duration", "3", "--record", str(bag), timeout_s=240.0
+    result = run_teleop(  # as a user runs it: not verbose
+        "run",
+        "--graph",
+        "slave_sim",
+        "--duration",
+        "3",
+        "--record",
+        str(bag),
+        timeout_s=240.0,
+        TABLIS_VERBOSE="0",
     )
     output = result.stdout + result.stderr
     assert result.returncode == 0, output
+    # The nodes' info lines are in the run's log files, not on the terminal.
+    logs = Path(re.search(r"node logs: (\S+)", result.stdout)[1])
+    assert "[INFO] robot talos" in (logs / "humanoid_sim.log").read_text()
+    assert "[INFO]" not in result.stdout.replace("[INFO] summary:", ""), result.stdout
     match = SUMMARY.search(output)
     assert match, output
     print(f"\nslave_sim: {match.group(0)}")

@@ -40,6 +40,7 @@ class DelaySamples:
     rtt_s: np.ndarray
     sent: int
     lost: int
+    t0_wall_ns: int = 0  # wall send time that t_s counts from (wall clock only)
 
     def summary(self) -> dict[str, float]:
         """Count, mean, p50, p99, max (ms) and loss ratio over the whole run."""
@@ -108,14 +109,22 @@ def delay_samples(
     for segment in sorted(set(times) | set(sent)):
         t = (np.asarray(times.get(segment, []), dtype=np.int64) - origin) * 1e-9
         out[segment] = DelaySamples(segment, t, np.asarray(rtts.get(segment, [])),
-                                    sent.get(segment, 0), lost.get(segment, 0))  # fmt: skip
+                                    sent.get(segment, 0), lost.get(segment, 0),
+                                    origin)  # fmt: skip
     return out
 
 
 def plot_delay_over_time(
-    runs: dict[str, dict[str, DelaySamples]], path: Path, clock: str = "wall"
+    runs: dict[str, dict[str, DelaySamples]],
+    path: Path,
+    clock: str = "wall",
+    time_label: str | None = None,
 ) -> Path:
-    """One panel per link profile: each segment's round trip (ms) over time, like Fig 5.4-5.6."""
+    """One panel per link profile: each segment's round trip (ms) over time, like Fig 5.4-5.6.
+
+    ``time_label`` names the x axis when the samples' ``t_s`` were mapped to
+    another time base than ``clock``'s (a run's sim time).
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -130,7 +139,7 @@ def plot_delay_over_time(
         ax.grid(alpha=0.3)
         ax.legend(loc="upper right", fontsize=8)
     axes[-1, 0].set_xlabel(
-        "sim time (s)" if clock == "sim" else "wall time from the first probe (s)"
+        time_label or ("sim time (s)" if clock == "sim" else "wall time from the first probe (s)")
     )
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -9,15 +9,17 @@ figure each one mirrors; :func:`make_figures` runs them all.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 from matplotlib.figure import Figure
 
-from tablis_teleop.analysis.delay import plot_delay_over_time
+from tablis_teleop.analysis.delay import DelaySamples, plot_delay_over_time
 from tablis_teleop.analysis.metrics import internal_force_n
 from tablis_teleop.analysis.recording import LIMBS, Recording
+from tablis_teleop.analysis.run_config import link_name, wall_to_sim
+from tablis_teleop.analysis.shaping_response import plot_shaping_response, run_shapings
 from tablis_teleop.analysis.signals import resample
 
 DPI = 100
@@ -31,6 +33,12 @@ def _need(rec: Recording, *topics: str) -> None:
     absent = [t for t in topics if not rec.has(t, 2)]
     if absent:
         raise FigureSkipped(f"no {', '.join(absent)} in the bag")
+
+
+def _t(rec: Recording) -> str:
+    """The time axis' label: header stamps are sim time in lockstep runs, wall time otherwise."""
+    clock = (rec.run_config or {}).get("clock")
+    return "sim time (s)" if clock == "lockstep" else f"time (s, {clock or 'unknown'} clock)"
 
 
 def _save(fig: Figure, path: Path) -> None:
@@ -64,7 +72,7 @@ def com_dcm_psr(rec: Recording, path: Path) -> None:
     for key in ("dcm_margin_m", "ccm_margin_m", "zmp_ref_margin_m"):
         ax_m.plot(t, rec.col("/slave/balance_state", key), lw=1, label=key[:-9].replace("_", " "))
     ax_m.axhline(0.0, color="k", lw=0.8)
-    ax_m.set(xlabel="time (s)", ylabel="margin inside PSR (m)", title="margins (> 0 inside)")
+    ax_m.set(xlabel=_t(rec), ylabel="margin inside PSR (m)", title="margins (> 0 inside)")
     _save(fig, path)
 
 
@@ -86,20 +94,35 @@ def command_vs_target(rec: Recording, path: Path) -> None:
                     label="assisted target")  # fmt: skip
         ax.plot(rec.col(command, "t_s"), rec.col(command, "com_ref")[:, i], lw=1,
                 label=f"command ({command.rsplit('/', 1)[-1]})")  # fmt: skip
-        ax.set(xlabel="time (s)", ylabel=f"COM {axis} (m)", title=f"COM {axis}: target vs command")
+        ax.set(xlabel=_t(rec), ylabel=f"COM {axis} (m)", title=f"COM {axis}: target vs command")
     _save(fig, path)
 
 
+def delay_series(rec: Recording) -> tuple[dict[str, DelaySamples], str, str]:
+    """Each segment's probes on the run's time axis, the probes' clock and the axis label.
+
+    The x axis is the run's time like every other figure (header stamps from
+    the first pipeline stamp): a sim-time link's probes carry sim times; wall
+    probes are mapped to sim time through the StageStamp traces' (wall, sim)
+    pairs; a run without traced messages keeps wall time from the first probe.
+    """
+    if rec.delay_sim:
+        shifted = {k: replace(s, t_s=s.t_s - rec.t0_s) for k, s in rec.delay_sim.items()}
+        return shifted, "sim", _t(rec)
+    to_sim = wall_to_sim(rec.traces)
+    if to_sim is None:
+        return rec.delay, "wall", "wall time from the first probe (s; no traced messages)"
+    mapped = {k: replace(s, t_s=to_sim(s.t_s * 1e9 + s.t0_wall_ns) - rec.t0_s)
+              for k, s in rec.delay.items()}  # fmt: skip
+    return mapped, "wall", f"{_t(rec)}; wall send times mapped through the stage traces"
+
+
 def delay_over_time(rec: Recording, path: Path) -> None:
-    """Round trip of each delay-prober segment over time (Fig 5.4-5.6)."""
-    clock = "sim" if rec.delay_sim else "wall"
-    samples = rec.delay_sim or rec.delay
+    """Round trip of each delay-prober segment over the run's time (Fig 5.4-5.6)."""
+    samples, clock, label = delay_series(rec)
     if not any(len(s.t_s) for s in samples.values()):
         raise FigureSkipped("no completed /delay/completed probes in the bag")
-    link = (rec.run_config or {}).get("link") or "none (loopback)"
-    if isinstance(link, dict):
-        link = link.get("profile") or "none (loopback)"
-    plot_delay_over_time({str(link): samples}, path, clock)
+    plot_delay_over_time({link_name(rec.run_config): samples}, path, clock, label)
 
 
 def _actual_or_skip(rec: Recording):
@@ -118,14 +141,14 @@ def master_vs_slave(rec: Recording, path: Path) -> None:
         ax = fig.add_subplot(3, 2, i + 1)
         ax.plot(t_op, rec.col("/operator/targets", foot)[:, 2], lw=1, label="master target")
         ax.plot(motion.t_s, motion.frames_m[foot][:, 2], lw=1, label="slave")
-        ax.set(xlabel="time (s)", ylabel="z (m)", title=f"{foot.replace('_', ' ')} height")
+        ax.set(xlabel=_t(rec), ylabel="z (m)", title=f"{foot.replace('_', ' ')} height")
     for i, hand in enumerate(("left_hand", "right_hand")):
         for j, axis in enumerate("xz"):
             ax = fig.add_subplot(3, 2, 3 + 2 * j + i)
             ax.plot(t_op, rec.col("/operator/targets", hand)[:, "xyz".index(axis)], lw=1,
                     label="master target")  # fmt: skip
             ax.plot(motion.t_s, motion.frames_m[hand][:, "xyz".index(axis)], lw=1, label="slave")
-            ax.set(xlabel="time (s)", ylabel=f"{axis} (m)",
+            ax.set(xlabel=_t(rec), ylabel=f"{axis} (m)",
                    title=f"{hand.replace('_', ' ')} {axis}")  # fmt: skip
     _save(fig, path)
 
@@ -152,7 +175,7 @@ def foot_force_floor(rec: Recording, path: Path) -> None:
     if not ax_h.lines:
         ax_h.text(0.5, 0.5, "no /slave/floor_heights and no FK in the bag",
                   ha="center", transform=ax_h.transAxes)  # fmt: skip
-    ax_h.set(xlabel="time (s)", ylabel="height (m)", title="floor heights and sole heights")
+    ax_h.set(xlabel=_t(rec), ylabel="height (m)", title="floor heights and sole heights")
     _save(fig, path)
 
 
@@ -180,7 +203,7 @@ def hand_forces(rec: Recording, path: Path) -> None:
     else:
         ax.text(0.5, 0.5, f"internal force needs hand positions: {rec.motion_reason}",
                 ha="center", transform=ax.transAxes)  # fmt: skip
-    ax.set(xlabel="time (s)", ylabel="force (N)", title="internal force between the hands")
+    ax.set(xlabel=_t(rec), ylabel="force (N)", title="internal force between the hands")
     _save(fig, path)
 
 
@@ -197,7 +220,7 @@ def feedback_shaping(rec: Recording, path: Path) -> None:
         shaped = rec.col("/master/haptic_state", f"{limb}_f_slave_n")
         t_shaped = rec.col("/master/haptic_state", "t_s")
         ax.plot(t_shaped, np.linalg.norm(shaped, axis=1), lw=1, label="shaped f_slave |f|")
-        ax.set(xlabel="time (s)", ylabel="force (N)", title=f"{limb.replace('_', ' ')} feedback")
+        ax.set(xlabel=_t(rec), ylabel="force (N)", title=f"{limb.replace('_', ' ')} feedback")
     _save(fig, path)
 
 
@@ -214,8 +237,29 @@ def virtual_floor(rec: Recording, path: Path) -> None:
         ax_f.plot(t, rec.col("/master/state", f"{side}_floor_force_n"), lw=1,
                   label=f"{side} floor Fz")  # fmt: skip
     ax_z.set(ylabel="z (m, world)", title="master feet and virtual floor")
-    ax_f.set(xlabel="time (s)", ylabel="force (N)", title="virtual-floor reaction")
+    ax_f.set(xlabel=_t(rec), ylabel="force (N)", title="virtual-floor reaction")
     _save(fig, path)
+
+
+def shaping_response(rec: Recording, path: Path) -> None:
+    """The run's force-feedback shaping filter: gain and hard-contact response (Fig 5.9)."""
+    shapings = run_shapings(rec.run_config)
+    if not shapings:
+        raise FigureSkipped("no process with a force-feedback shaping filter in run.yaml "
+                            "(the master's tablis_controller has one)")  # fmt: skip
+    plot_shaping_response(shapings, path)
+
+
+def ablation(rec: Recording, path: Path) -> None:
+    """Rising-frequency stepping with three COM limits (Fig 3.11-3.13): never from one bag."""
+    raise FigureSkipped(ABLATION_SKIP)
+
+
+ABLATION_SKIP = (
+    "no ablation in a single run: the three COM-limit variants are three runs of "
+    "`teleop bench ablation --out DIR`, which writes DIR/ablation.json, "
+    "DIR/figures/ablation.png and DIR/report.html"
+)
 
 
 @dataclass(frozen=True)
@@ -243,6 +287,10 @@ FIGURES = (
                foot_force_floor),
     FigureSpec("hand_forces", "Slave hand forces and internal force", "Fig 6.14, 6.18",
                hand_forces),
+    FigureSpec("shaping_response", "Force-feedback shaping filter of the run: gain and "
+               "hard-contact response", "Fig 5.9", shaping_response),
+    FigureSpec("ablation", "Rising-frequency stepping with three COM limits", "Fig 3.11–3.13",
+               ablation),
 )  # fmt: skip
 
 

@@ -1,16 +1,17 @@
 """``teleop analyze BAG``: metrics.json, figures/*.png and one self-contained report.html.
 
 The report embeds every figure as a base64 PNG, so the single HTML file can
-be mailed or archived. It shows the thesis value beside each measured one
-that the thesis reports (:data:`metrics.THESIS`), the full metrics table, the
-run configuration saved beside the bag (run.yaml), the skipped figures with
-their reasons and any read warning (an incomplete bag).
+be mailed or archived (no script, no external resource). It shows, in order:
+any read warning (an incomplete bag); the run configuration as tables
+(:mod:`run_config`: graph, robot, time mode, link profile, real-time factor,
+the parameters that differ from the code defaults); the thesis comparison with
+a verdict per row and the tolerance rule (:mod:`labels`); every metric with a
+human label and unit (:mod:`tables`); the figures, then the skipped ones with
+their reasons; run.yaml as saved, folded.
 """
 
 from __future__ import annotations
 
-import base64
-import html
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -19,26 +20,25 @@ from typing import Any
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
+from tablis_teleop.analysis import html as H  # noqa: N812 (short: used on every line)
 from tablis_teleop.analysis.bags import BagError
 from tablis_teleop.analysis.figures import FIGURES, FigureResult, make_figures
+from tablis_teleop.analysis.labels import TOLERANCE_RULE, label_for
 from tablis_teleop.analysis.metrics import (
-    THESIS,
     attach_motion,
     compute_metrics,
     to_json,
     validate,
 )
 from tablis_teleop.analysis.recording import Recording, expected_messages, load_recording
-
-CSS = """
-body{font-family:sans-serif;max-width:1100px;margin:2em auto;color:#222}
-table{border-collapse:collapse;margin:1em 0;font-size:13px}
-td,th{border:1px solid #ccc;padding:3px 8px;text-align:left}
-th{background:#eee} td.num{text-align:right;font-family:monospace}
-.warn{background:#fff3cd;border:1px solid #e0c060;padding:.5em 1em}
-.skip{color:#777} figure{margin:1.5em 0} img{max-width:100%;border:1px solid #ddd}
-pre{background:#f6f6f6;padding:1em;overflow-x:auto;font-size:12px}
-"""
+from tablis_teleop.analysis.run_config import (
+    changed_params,
+    link_name,
+    link_rows,
+    real_time_factor,
+    summary_rows,
+)
+from tablis_teleop.analysis.tables import MetricRow, metric_rows, thesis_rows
 
 
 @dataclass(frozen=True)
@@ -69,7 +69,7 @@ def flatten(metrics: dict[str, Any], prefix: str = "") -> list[tuple[str, str]]:
     return rows
 
 
-def _fmt(v: Any) -> str:
+def _fmt(v: Any) -> str:  # the flat text of flatten(); the report uses html.fmt
     if isinstance(v, bool) or v is None:
         return str(v).lower() if v is not None else "–"
     if isinstance(v, float):
@@ -77,57 +77,106 @@ def _fmt(v: Any) -> str:
     return str(v)
 
 
-def _img(path: Path) -> str:
-    return "data:image/png;base64," + base64.b64encode(path.read_bytes()).decode("ascii")
+def config_sections(run: dict[str, Any] | None, rtf: float | None) -> list[str]:
+    """The run configuration as HTML tables: summary, link profile, changed parameters."""
+    parts = ["<h2>Run configuration</h2>"]
+    if run is None:
+        return [*parts, "<p class='skip'>no run.yaml beside the bag: configuration unknown</p>"]
+    parts.append(H.table(("setting", "value"), summary_rows(run, rtf), css_id="run-summary"))
+    link = link_rows(run)
+    parts.append("<h3>Link profile</h3>" + (H.table(("field", "value"), link, css_id="link")
+                 if link else "<p>no link: the hosts talk over loopback</p>"))  # fmt: skip
+    changed, notes = changed_params(run)
+    parts.append("<h3>Parameters that differ from the code defaults</h3>")
+    parts.append(
+        "<p class='note'>Resolved values of run.yaml (every layer: params files, graph, robot, "
+        "scenario, run options, --set) against each node's CONFIG dataclass defaults; "
+        "<i>not in CONFIG</i>: a key the code has no default for.</p>"
+    )
+    rows = [(c.process, c.key, H.fmt(c.value),
+             H.fmt(c.default) if c.default is not None else "not in CONFIG")
+            for c in changed]  # fmt: skip
+    header = ("process", "parameter", "value", "default")
+    parts.append(
+        H.table(header, rows, css_id="changed-params")
+        if rows
+        else "<p>none: every node ran on its code defaults</p>"
+    )
+    if notes:
+        parts.append(H.bullet_list((H.e(n) for n in notes), "note"))
+    return parts
+
+
+def _row_cells(row: MetricRow) -> tuple[str, str, str, str, str]:
+    value = f"skipped: {row.skipped}" if row.skipped is not None else H.fmt(row.value)
+    return row.label, value, H.unit_text(row.unit), row.thesis_text, row.verdict
+
+
+def metric_sections(metrics: dict[str, Any]) -> list[str]:
+    """The thesis table (with verdicts and the tolerance rule) and the labelled metric table."""
+    thesis = thesis_rows(metrics)
+    parts = ["<h2>Against the thesis</h2>",
+             H.table(("metric", "measured", "unit", "thesis", "verdict"),
+                     [_row_cells(r) for r in thesis], numeric=(1,),
+                     row_class=[r.verdict.replace(" ", "") for r in thesis],
+                     css_id="thesis", titles=[r.key for r in thesis]),
+             f"<p class='note'>Verdict rule: {H.e(TOLERANCE_RULE)}</p>"]  # fmt: skip
+    rows, classes, titles = [], [], []
+    section = None
+    for r in metric_rows(metrics):
+        if r.section != section:
+            section = r.section
+            rows.append((label_for(section).text, "", "", "", ""))
+            classes.append("section")
+            titles.append(section)
+        rows.append(_row_cells(r))
+        classes.append("skip" if r.skipped is not None else r.verdict.replace(" ", ""))
+        titles.append(r.key)
+    parts += ["<h2>Metrics</h2><p class='note'>Hover a metric for its key in "
+              "<a href='metrics.json'>metrics.json</a>.</p>",
+              H.table(("metric", "value", "unit", "thesis", "verdict"), rows, numeric=(1,),
+                      row_class=classes, css_id="metrics", titles=titles)]  # fmt: skip
+    return parts
+
+
+def figure_sections(figures: list[FigureResult]) -> list[str]:
+    """Every drawn figure inlined with its caption, then the skipped ones with the reason."""
+    parts = ["<h2>Figures</h2>"]
+    for fig in figures:
+        if fig.path is not None:
+            parts.append(H.figure(fig.path, fig.spec.name,
+                                  f"{fig.spec.caption} (thesis {fig.spec.thesis})"))  # fmt: skip
+    skipped = [f for f in figures if f.skipped]
+    if skipped:
+        parts.append("<h3>Skipped figures</h3>" + H.bullet_list(
+            (f"<b>{H.e(f.spec.name)}</b> ({H.e(f.spec.thesis)}): {H.e(f.skipped or '')}"
+             for f in skipped), "skip"))  # fmt: skip
+    return parts
 
 
 def render_html(rec: Recording, metrics: dict[str, Any], figures: list[FigureResult]) -> str:
-    """The report as one HTML document (figures inlined)."""
-    e = html.escape
+    """The report as one HTML document (figures inlined, no script, no external resource)."""
+    e = H.e
     run = metrics["run"]
     title = f"TABLIS Teleop run: {run.get('graph') or rec.path.name}"
-    parts = [f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{e(title)}</title>"
-             f"<style>{CSS}</style></head><body><h1>{e(title)}</h1>",
-             f"<p>bag <code>{e(str(rec.path))}</code>, hosts {e(', '.join(rec.hosts))}, "
-             f"{metrics['bag']['duration_s']:.1f} s; scenario {e(_fmt(run.get('scenario')))}, "
-             f"link {e(_fmt(run.get('link')))}. Data: <a href='metrics.json'>metrics.json</a>."
-             "</p>"]  # fmt: skip
+    clock = "sim" if run.get("clock") == "lockstep" else "wall"
+    parts = [
+        f"<p>bag <code>{e(str(rec.path))}</code>, hosts {e(', '.join(rec.hosts))}, "
+        f"{metrics['bag']['duration_s']:.1f} s of {clock} time; scenario "
+        f"{e(H.fmt(run.get('scenario')))}, link {e(link_name(rec.run_config))}. "
+        "Data: <a href='metrics.json'>metrics.json</a>.</p>"
+    ]
     if rec.warnings:
-        parts.append(
-            "<div class='warn'><b>Warnings</b><ul>"
-            + "".join(f"<li>{e(w)}</li>" for w in rec.warnings)
-            + "</ul></div>"
-        )
-    parts.append("<h2>Against the thesis</h2><table><tr><th>metric</th><th>measured</th>"
-                 "<th>thesis</th><th>source</th></tr>")  # fmt: skip
-    for row in metrics["thesis"]:
-        parts.append(
-            f"<tr><td>{e(row['metric'])}</td><td class='num'>{_fmt(row['measured'])}"
-            f"</td><td>{e(row['thesis_text'])}</td><td>{e(row['source'])}</td></tr>"
-        )
-    parts.append("</table><h2>Figures</h2>")
-    for fig in figures:
-        if fig.path is not None:
-            parts.append(f"<figure><img alt='{e(fig.spec.name)}' src='{_img(fig.path)}'>"
-                         f"<figcaption>{e(fig.spec.caption)} (thesis {e(fig.spec.thesis)})"
-                         "</figcaption></figure>")  # fmt: skip
-    skipped = [f for f in figures if f.skipped]
-    if skipped:
-        parts.append("<h3>Skipped figures</h3><ul class='skip'>" + "".join(
-            f"<li><b>{e(f.spec.name)}</b> ({e(f.spec.thesis)}): {e(f.skipped or '')}</li>"
-            for f in skipped) + "</ul>")  # fmt: skip
-    thesis = {path: text for path, _v, text, _s in THESIS}
-    parts.append("<h2>Metrics</h2><table><tr><th>metric</th><th>value</th><th>thesis</th></tr>")
-    for path, text in flatten({k: v for k, v in metrics.items() if k != "thesis"}):
-        cls = " class='skip'" if text.startswith("skipped:") else ""
-        parts.append(f"<tr{cls}><td>{e(path)}</td><td class='num'>{e(text)}</td>"
-                     f"<td>{e(thesis.get(path, ''))}</td></tr>")  # fmt: skip
-    parts.append("</table><h2>Run configuration (run.yaml)</h2>")
+        parts.append("<div class='warn'><b>Warnings</b>"
+                     + H.bullet_list(e(w) for w in rec.warnings) + "</div>")  # fmt: skip
+    parts += config_sections(rec.run_config, real_time_factor(rec.traces))
+    parts += metric_sections(metrics)
+    parts += figure_sections(figures)
     run_yaml = _run_yaml_text(rec.path)
-    parts.append(f"<pre>{e(run_yaml)}</pre>" if run_yaml else "<p class='skip'>no run.yaml "
-                 "beside the bag</p>")  # fmt: skip
-    parts.append("</body></html>")
-    return "\n".join(parts)
+    if run_yaml:
+        parts.append(f"<details><summary>run.yaml as saved</summary><pre>{e(run_yaml)}</pre>"
+                     "</details>")  # fmt: skip
+    return H.page(title, parts)
 
 
 def _run_yaml_text(path: Path) -> str | None:
@@ -148,32 +197,9 @@ def analyze(bag: Path, out_dir: Path | None = None, console: Console | None = No
     bag = Path(bag)
     out_dir = Path(out_dir) if out_dir is not None else bag / "analysis"
     console = console or Console(stderr=True)
-    total = expected_messages(bag)  # raises BagError first, before any output is made
-    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
-               TimeElapsedColumn())  # fmt: skip
-    read = [0]
-
-    def on_message() -> None:
-        read[0] += 1
-        progress.advance(task)
-
-    # Transient: a refusal below stays the one line the CLI prints.
-    with Progress(*columns, console=console, transient=True) as progress:
-        task = progress.add_task("reading bag", total=total or None)
-        rec = load_recording(bag, on_message=on_message)
-        progress.update(task, total=progress.tasks[task].completed)
-        # A cut recording is analysed for what is whole (the report says where it was cut),
-        # even when that is nothing; a whole one without a readable message is refused.
-        truncated = any("incomplete bag" in w for w in rec.warnings)
-        if read[0] == 0 and not truncated:
-            raise BagError(f"{bag}: nothing to analyse: no readable message")
-        if rec.has("/slave/sensors", 4) and rec.has("/slave/ground_truth", 4):
-            fk = progress.add_task("slave forward kinematics", total=1)
-            _attach_robot(rec, robot_loader)
-            progress.advance(fk)
-        metrics = compute_metrics(rec)
-        document = json.loads(to_json(metrics))
-        validate(document)
+    expected_messages(bag)  # a BagError before the progress display, so it is the only line
+    with progress_display(console) as progress:
+        rec, document = measure(bag, progress, robot_loader)
         out_dir.mkdir(parents=True, exist_ok=True)
         metrics_path = out_dir / "metrics.json"
         metrics_path.write_text(json.dumps(document, indent=2, ensure_ascii=False))
@@ -183,6 +209,44 @@ def analyze(bag: Path, out_dir: Path | None = None, console: Console | None = No
         report = out_dir / "report.html"
         report.write_text(render_html(rec, document, figures), encoding="utf-8")
     return AnalysisResult(report, metrics_path, figures, rec.warnings)
+
+
+def progress_display(console: Console) -> Progress:
+    """The transient progress bars of ``teleop analyze`` (a refusal stays one line)."""
+    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+               TimeElapsedColumn())  # fmt: skip
+    return Progress(*columns, console=console, transient=True)
+
+
+def measure(bag: Path, progress: Progress, robot_loader=None) -> tuple[Recording, dict[str, Any]]:
+    """Read ``bag`` (with the slave's FK when it has the topics) and its validated metrics.
+
+    Raises :class:`~tablis_teleop.analysis.bags.BagError` before reading
+    anything if ``bag`` is no bag, and for a whole recording without a
+    readable message.
+    """
+    total = expected_messages(bag)  # raises BagError first, before any output is made
+    read = [0]
+    task = progress.add_task(f"reading {bag.name}", total=total or None)
+
+    def on_message() -> None:
+        read[0] += 1
+        progress.advance(task)
+
+    rec = load_recording(bag, on_message=on_message)
+    progress.update(task, total=progress.tasks[task].completed)
+    # A cut recording is analysed for what is whole (the report says where it was cut),
+    # even when that is nothing; a whole one without a readable message is refused.
+    truncated = any("incomplete bag" in w for w in rec.warnings)
+    if read[0] == 0 and not truncated:
+        raise BagError(f"{bag}: nothing to analyse: no readable message")
+    if rec.has("/slave/sensors", 4) and rec.has("/slave/ground_truth", 4):
+        fk = progress.add_task("slave forward kinematics", total=1)
+        _attach_robot(rec, robot_loader)
+        progress.advance(fk)
+    document = json.loads(to_json(compute_metrics(rec)))
+    validate(document)
+    return rec, document
 
 
 def _attach_robot(rec: Recording, robot_loader) -> None:

@@ -1,7 +1,7 @@
 """Thesis Fig 3.11-3.13 on the slave humanoid: stepping in place, rising frequency, three assists.
 
     ./bringup_scripts/teleop bench ablation [--variant none --variant lpf_only ...]
-        [--duration-s S] [--plot PATH] [--jobs N]
+        [--duration-s S] [--plot PATH] [--out DIR] [--jobs N]
 
 The ``step_in_place_rising`` operator input (square-wave COM sway ±0.09 m and
 foot lifts, 0.1 -> 1.0 Hz over 60 s) runs through the full chain — tracker,
@@ -14,6 +14,11 @@ foot the assist lifts > 2 cm that the sim also sees > 2 cm up), tip lifts (a
 foot the sim sees > 2 cm up although the assist keeps it on the floor: the
 robot rocking on a sole edge), the foot Fz at touch-down (spikes) and the
 assisted COM sway (peak to peak over the last 5 s: the weight shift).
+
+``--out DIR`` writes the table, the traces, the figure and a report
+(:mod:`tablis_teleop.analysis.ablation`): the run is not a bag, so
+``teleop analyze`` cannot show it; its report lists the figure as skipped
+and points here.
 """
 
 from __future__ import annotations
@@ -94,6 +99,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--variant", action="append", choices=VARIANTS)
     p.add_argument("--duration-s", type=float, default=None, help="sim time (default: scenario)")
     p.add_argument("--plot", help="PNG of foot heights and COM per variant")
+    p.add_argument("--out", help="directory for ablation.json, the traces, the figure and "
+                   "report.html (analysis/ablation.py)")  # fmt: skip
     p.add_argument("--jobs", type=int, default=1, help="variants run in parallel processes")
     args = p.parse_args(argv)
     variants = args.variant or list(VARIANTS)
@@ -122,6 +129,12 @@ def main(argv: list[str] | None = None) -> int:
     if args.plot:
         _plot(traces, args.plot)
         print(f"wrote {args.plot}")
+    if args.out:
+        from pathlib import Path
+
+        from tablis_teleop.analysis.ablation import write_ablation
+
+        print(f"report: {write_ablation(Path(args.out), rows, traces, THESIS)}")
     return 0
 
 

@@ -2,7 +2,7 @@
 
     ./bringup_scripts/teleop bench timing [--graph unilateral] [--duration 5]
         [--scenario walk_forward] [--link PROFILE] [--seed N] [--set NODE.KEY=VALUE ...]
-        [--checkout DIR]
+        [--checkout DIR] [--foxglove PORT]
 
 Runs ``teleop run`` as a user would (a subprocess, every node its own
 process) and samples ``/proc`` of its process tree every 0.5 s. Prints:
@@ -99,6 +99,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--set", action="append", default=[], metavar="NODE.KEY=VALUE")
     ap.add_argument("--checkout", type=Path, default=None, help="run this checkout's code")
     ap.add_argument(
+        "--foxglove",
+        type=int,
+        default=None,
+        metavar="PORT",
+        help="with the live view (teleop run --foxglove PORT; 0 = a free port)",
+    )
+    ap.add_argument(
         "--record",
         type=Path,
         default=None,
@@ -111,6 +118,7 @@ def main(argv: list[str] | None = None) -> int:
         ("--scenario", args.scenario),
         ("--link", args.link),
         ("--seed", args.seed),
+        ("--foxglove", args.foxglove),
     ):
         if value is not None:
             cmd += [flag, str(value)]

@@ -22,7 +22,7 @@ merged result is validated as a whole.
 from __future__ import annotations
 
 import importlib
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -190,9 +190,11 @@ def resolve_params(
     return merged
 
 
-def check_sets_target_nodes(graph: Graph, sets: tuple[str, ...]) -> None:
-    """Every ``--set`` must name a node of the graph."""
-    names = {n.name for n in graph.nodes}
+def check_sets_target_nodes(
+    graph: Graph, sets: tuple[str, ...], extra_nodes: Sequence[NodeSpec] = ()
+) -> None:
+    """Every ``--set`` must name a node of the graph (or one the run adds, ``extra_nodes``)."""
+    names = {n.name for n in (*graph.nodes, *extra_nodes)}
     for arg in sets:
         target, _, _ = parse_set(arg)
         if target not in names:

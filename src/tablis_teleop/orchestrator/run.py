@@ -74,6 +74,7 @@ from tablis_teleop.orchestrator.params import (
     resolve_params,
     write_params_file,
 )
+from tablis_teleop.orchestrator.progress import RunProgress
 from tablis_teleop.orchestrator.supervisor import LogSink, ManagedProcess, stop_all
 
 MONITOR_MODULE = "tablis_teleop.nodes.graph_monitor"
@@ -105,6 +106,8 @@ class RunOptions:
     peer_timeout_s: float = 30.0
     key: Path | None = None  # link key file (teleop keygen)
     faults: tuple[str, ...] = ()  # --fault specs (orchestrator/faults.py)
+    verbose: bool = False  # every node line on the terminal (always in RUN/logs/NAME.log)
+    foxglove_port: int | None = None  # --foxglove: add live_view (orchestrator/live_view.py)
 
 
 @dataclass
@@ -286,7 +289,12 @@ def _link_key(graph: Graph, options: RunOptions, run_dir: Path) -> tuple[Path | 
 def make_plan(options: RunOptions) -> Plan:
     """Load and validate everything; raises ConfigError naming file, key and value."""
     graph = load_graph(options.graph)
-    check_sets_target_nodes(graph, options.sets)
+    live_view = None
+    if options.foxglove_port is not None:
+        from tablis_teleop.orchestrator.live_view import live_view_spec
+
+        live_view = live_view_spec(graph, options.foxglove_port, options.only_host)
+    check_sets_target_nodes(graph, options.sets, extra_nodes=[live_view] if live_view else [])
     if options.link is not None and not graph.multi_host and graph.link_profile is None:
         reason = f"graph {graph.name!r} has no link (no hosts, no 'link' section)"
         raise ConfigError("command line", "--link", options.link, reason)
@@ -356,6 +364,13 @@ def make_plan(options: RunOptions) -> Plan:
             node.name, node.host, node.executable, node.fqn, params,
             host_remaps(graph, node.host, node.remaps), env, node.restart, node.outputs,
             node.namespace,
+        ))  # fmt: skip
+    if live_view is not None:  # a viewer: after the graph's nodes, no outputs awaited
+        params = resolve_params(graph, live_view, options.robot or graph.robot, options.scenario,
+                                options.sets)  # fmt: skip
+        plan.nodes.append(ProcessPlan(
+            live_view.name, live_view.host, live_view.executable, live_view.fqn, params,
+            host_remaps(graph, live_view.host, {}), dict(base_env), live_view.restart,
         ))  # fmt: skip
     for host in hosts_here:
         on_host = [n for n in graph.nodes if n.host == host]
@@ -438,7 +453,7 @@ class _Stop(Exception):
 
 def execute(plan: Plan, stream: Any = None) -> int:
     """Run ``plan`` (see module docstring); returns the exit code."""
-    sink = LogSink(plan.run_dir / "logs", stream)
+    sink = LogSink(plan.run_dir / "logs", stream, verbose=plan.options.verbose)
     plan.run_dir.mkdir(parents=True, exist_ok=True)
     (plan.run_dir / "plan.yaml").write_text(yaml.safe_dump(plan.to_dict(), sort_keys=False))
     if plan.key_path is not None:
@@ -558,6 +573,8 @@ def _run_processes(plan: Plan, sink: LogSink, prefixes: dict[str, list[str]],
     all_plans = [*plan.monitors, *plan.nodes]
     for p in all_plans:
         sink.register(p.name)
+    if not plan.options.verbose:
+        sink.info(f"node logs: {sink.log_dir} (--verbose: on the terminal too)")
     t0 = time.monotonic()
     code = 0
     injector: FaultInjector | None = None
@@ -598,6 +615,8 @@ def _run_processes(plan: Plan, sink: LogSink, prefixes: dict[str, list[str]],
             by_name = {p.name: p for p in started}
             injector = FaultInjector(plan.faults, by_name, hosts, lockstep, sink)
         sim_ready_s = dict(readiness.sim_time_s)
+        progress = RunProgress(sink.stream, plan.duration_s or None, "sim" if lockstep else "wall")
+        sink.progress = progress
         # In lockstep the duration is sim time; a wall limit guards against a stuck graph.
         wall_limit_s = max(120.0, 60.0 * plan.duration_s) if lockstep else plan.duration_s
         while True:
@@ -618,6 +637,9 @@ def _run_processes(plan: Plan, sink: LogSink, prefixes: dict[str, list[str]],
                 sink.info("all nodes finished")
                 break
             sim_elapsed_s = readiness.sim_elapsed_s(sim_ready_s)
+            plain = progress.update(sim_elapsed_s if lockstep else now - t_ready, now - t_ready)
+            if plain is not None:
+                sink.info(plain)
             if plan.duration_s and lockstep and sim_elapsed_s >= plan.duration_s:
                 sink.info(f"duration {plan.duration_s:g} s of sim time reached "
                           f"(wall {now - t_ready:.1f} s)")  # fmt: skip
@@ -637,6 +659,9 @@ def _run_processes(plan: Plan, sink: LogSink, prefixes: dict[str, list[str]],
         sink.info(f"error: {exc}")
         code = 1
     finally:
+        if sink.progress is not None:
+            sink.progress.stop()
+            sink.progress = None
         if injector is not None:
             injector.release()  # a frozen process must hear the stop
         # Nodes first (newest first), monitors last so the bags see everything.

@@ -38,6 +38,9 @@ FALL_TIME_S = 8.0
 INTERNAL_N = 15.0
 BAND_AMPLITUDE_N = 5.0
 T0_NS = 1_000_000_000_000  # header stamps start here (not at 0)
+WALL0_NS = 2_000_000_000  # wall time of the first cycle
+RTF = 0.5  # sim seconds per wall second (the traces' wall stamps advance twice as fast)
+SHAPING_MID_GAIN = 0.3  # the one changed parameter of the master controller in run.yaml
 ALL_TOPICS = ("/operator/targets", "/slave/assisted_targets", "/slave/balance_state",
               "/slave/ground_truth", "/slave/sensors", "/master/haptic_state",
               "/delay/completed", "/delay/statistics")  # fmt: skip
@@ -51,7 +54,8 @@ TYPES = {
 
 def _stamp(msg, t_s: float) -> None:
     ns = T0_NS + round(t_s * 1e9)
-    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(ns, 1_000_000_000)
+    stamp = msg.header.stamp if hasattr(msg, "header") else msg
+    stamp.sec, stamp.nanosec = divmod(ns, 1_000_000_000)
 
 
 def _set(p, xyz) -> None:
@@ -98,8 +102,10 @@ def _truth(t: float) -> SlaveGroundTruth:
     return m
 
 
-def _stage(name: str, received_ns: int, published_ns: int) -> StageStamp:
-    return StageStamp(stage=name, received_wall_ns=received_ns, published_wall_ns=published_ns)
+def _stage(name: str, received_ns: int, published_ns: int, t_s: float) -> StageStamp:
+    s = StageStamp(stage=name, received_wall_ns=received_ns, published_wall_ns=published_ns)
+    _stamp(s.sim_stamp, t_s)
+    return s
 
 
 def _sensors(t: float, k: int, joint_names, positions) -> SlaveSensors:
@@ -112,10 +118,10 @@ def _sensors(t: float, k: int, joint_names, positions) -> SlaveSensors:
     _set(m.left_hand.world.force, (0.0, 20.0, 0.0))  # pushed away from the right hand
     _set(m.right_hand.world.force, (0.0, -INTERNAL_N, 0.0))
     m.command_timeouts = k // 300  # 3 by the end
-    base = 5_000_000_000 + k * 10_000_000
-    m.trace = [_stage("operator_tracker", 0, base),
-               _stage("balance_assist", base + 1_000_000, base + 2_000_000),
-               _stage("humanoid_sim", base + 4_000_000, base + 5_000_000)]  # fmt: skip
+    base = WALL0_NS + round(t / RTF * 1e9)
+    m.trace = [_stage("operator_tracker", 0, base, t),
+               _stage("balance_assist", base + 1_000_000, base + 2_000_000, t),
+               _stage("humanoid_sim", base + 4_000_000, base + 5_000_000, t)]  # fmt: skip
     return m
 
 
@@ -137,7 +143,7 @@ def _haptic(t: float) -> HapticState:
 def _delay(k: int) -> list[tuple[str, object]]:
     out = []
     for segment, rtt_ms in (("master", 3.0), ("slave", 4.0)):
-        sent = 2_000_000_000 + k * 10_000_000
+        sent = WALL0_NS + round(k / RATE_HZ / RTF * 1e9)
         out.append(("/delay/completed", DelayProbe(
             seq=k, segment=segment, sent_wall_ns=sent, reflected_wall_ns=sent + 1,
             returned_wall_ns=sent + round(rtt_ms * 1e6), reflected_by="r")))  # fmt: skip
@@ -146,6 +152,17 @@ def _delay(k: int) -> list[tuple[str, object]]:
                 segment=segment, window_s=1.0, sent=100, received=100, lost=0,
                 mean_s=rtt_ms * 1e-3, max_s=rtt_ms * 1e-3)))  # fmt: skip
     return out
+
+
+def run_plan(with_robot: bool = True, link: dict | None = None) -> dict:
+    """The run.yaml of the synthetic run: a lockstep plan with one master controller process."""
+    controller = {"controller": {"slave": {"shaping": {"mid_gain": SHAPING_MID_GAIN}}},
+                  "use_sim_time": True}  # fmt: skip
+    return {"graph": "synthetic", "scenario": "unit_test", "link": link,
+            "robot": "talos" if with_robot else None, "clock": "lockstep",
+            "duration_s": DURATION_S,
+            "processes": [{"name": "tablis_controller", "host": "local",
+                           "module": "tablis_teleop.nodes.tablis_controller", "params": controller}]}  # fmt: skip
 
 
 def write_run(root: Path, topics=ALL_TOPICS, robot=None, host: str = "local",
@@ -178,10 +195,7 @@ def write_run(root: Path, topics=ALL_TOPICS, robot=None, host: str = "local",
             if topic in topics:
                 rec.write(topic, T0_NS + k * 10_000_000, serialize_message(msg))
     rec.count_lost("/slave/sensors", 7) if "/slave/sensors" in topics else None
-    (root / "run.yaml").write_text(yaml.safe_dump(
-        {"graph": "synthetic", "scenario": "unit_test", "link": None,
-         "robot": "talos" if robot is not None else None, "clock": "lockstep",
-         "duration_s": DURATION_S}))  # fmt: skip
+    (root / "run.yaml").write_text(yaml.safe_dump(run_plan(robot is not None)))
     if close:
         rec.close()
     return rec
