@@ -11,18 +11,13 @@ import pytest
 
 from tablis_teleop.core.errors import ConfigError, InputRejected
 from tablis_teleop.core.kinematics.retarget import RetargetConfig, Retargeter
-from tablis_teleop.core.kinematics.robot_model import FRAME_KEYS, RobotModel, load_robot
+from tablis_teleop.core.kinematics.robot_model import FRAME_KEYS, RobotModel
 from tablis_teleop.core.kinematics.whole_body_ik import (
     FrameTarget,
     IkTargets,
     WholeBodyIK,
     targets_from_posture,
 )
-
-
-@pytest.fixture(scope="module")
-def talos() -> RobotModel:
-    return load_robot("talos")
 
 
 def _operator_initial() -> IkTargets:

@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pinocchio as pin
 import pytest
-import yaml
 
 from tablis_teleop.core.errors import ConfigError
 from tablis_teleop.core.kinematics.robot_model import (
@@ -20,20 +20,7 @@ from tablis_teleop.core.kinematics.robot_model import (
     load_robot_config,
 )
 
-
-@pytest.fixture(scope="module")
-def talos() -> RobotModel:
-    return load_robot("talos")
-
-
-def _talos_yaml() -> dict[str, Any]:
-    return yaml.safe_load((ROBOT_CONFIG_DIR / "talos.yaml").read_text())
-
-
-def _write(tmp_path: Path, data: dict[str, Any]) -> Path:
-    path = tmp_path / "robot.yaml"
-    path.write_text(yaml.safe_dump(data))
-    return path
+WriteYaml = Callable[[dict[str, Any]], Path]  # the write_robot_yaml fixture
 
 
 def test_share_dir_holds_example_robot_data() -> None:
@@ -137,27 +124,33 @@ def test_config_reads_without_urdf() -> None:
     ],
 )
 def test_bad_yaml_names_the_key(
-    tmp_path: Path, path: tuple[str, ...], value: object, key: str
+    talos_yaml: dict[str, Any],
+    write_robot_yaml: WriteYaml,
+    path: tuple[str, ...],
+    value: object,
+    key: str,
 ) -> None:
-    data = _talos_yaml()
+    data = talos_yaml
     node = data
     for part in path[:-1]:
         node = node[part]
     node[path[-1]] = value
-    yaml_path = _write(tmp_path, data)
+    yaml_path = write_robot_yaml(data)
     with pytest.raises(ConfigError) as info:
         load_robot(yaml_path)
     assert info.value.key == key
     assert info.value.source == str(yaml_path)
 
 
-def test_urdf_that_does_not_load_is_a_config_error(tmp_path: Path) -> None:
+def test_urdf_that_does_not_load_is_a_config_error(
+    tmp_path: Path, talos_yaml: dict[str, Any], write_robot_yaml: WriteYaml
+) -> None:
     broken = tmp_path / "broken.urdf"
     broken.write_text("<robot name='x'><link name='a'></robot>")
-    data = _talos_yaml()
+    data = talos_yaml
     data["urdf"] = str(broken)
     with pytest.raises(ConfigError) as info:
-        load_robot(_write(tmp_path, data))
+        load_robot(write_robot_yaml(data))
     assert info.value.key == "urdf"
     assert "does not load" in info.value.reason
 
@@ -168,8 +161,10 @@ def test_missing_yaml_file_is_a_config_error(tmp_path: Path) -> None:
     assert info.value.key == "<file>"
 
 
-def test_unknown_frame_error_suggests_close_names(tmp_path: Path) -> None:
-    data = _talos_yaml()
+def test_unknown_frame_error_suggests_close_names(
+    talos_yaml: dict[str, Any], write_robot_yaml: WriteYaml
+) -> None:
+    data = talos_yaml
     data["frames"]["left_foot"] = "left_sole_lnk"
     with pytest.raises(ConfigError, match="left_sole_link"):
-        load_robot(_write(tmp_path, data))
+        load_robot(write_robot_yaml(data))

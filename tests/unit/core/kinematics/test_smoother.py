@@ -11,7 +11,7 @@ import pytest
 
 from tablis_teleop.core.config import config_from_mapping
 from tablis_teleop.core.errors import ConfigError, InputRejected
-from tablis_teleop.core.kinematics.robot_model import RobotModel, load_robot
+from tablis_teleop.core.kinematics.robot_model import RobotModel
 from tablis_teleop.core.kinematics.smoother import (
     SmootherConfig,
     SplineSmoother,
@@ -26,11 +26,6 @@ from tablis_teleop.core.kinematics.whole_body_ik import (
 )
 
 DT = 0.002  # 500 Hz, the thesis' control period on JAXON
-
-
-@pytest.fixture(scope="module")
-def talos() -> RobotModel:
-    return load_robot("talos")
 
 
 def _run(

@@ -34,11 +34,6 @@ HALF_DEGREE = math.radians(0.5)
 
 
 @pytest.fixture(scope="module")
-def talos() -> RobotModel:
-    return load_robot("talos")
-
-
-@pytest.fixture(scope="module")
 def ik(talos: RobotModel) -> WholeBodyIK:
     return WholeBodyIK(talos)
 

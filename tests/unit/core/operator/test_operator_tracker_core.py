@@ -392,3 +392,37 @@ def test_older_samples_are_stale_and_a_repeated_sample_is_no_new_data():
         np.testing.assert_array_equal(_rows(out), _rows(outs[-1]))
     assert out.rejected["stale"] == 2
     assert tracker.step(0.506, _walking(0.506)).accepted
+
+
+def test_the_sync_countdown_counts_from_the_mode_switch():
+    # /teleop/set_mode SYNC at 1.0 s; the next cycle runs 0.05 s later: 0.05 s of the
+    # 0.1 s countdown are already gone (the operator's "3, 2, 1" started at the switch).
+    tracker = _tracker(countdown_s=0.1, blend_s=0.1)
+    _run(tracker, 0.0, 0.5, _walking)
+    tracker.set_mode(TrackerMode.IDLE, 0.5)
+    _run(tracker, 0.5, 1.0, _walking)
+    tracker.set_mode(TrackerMode.SYNC, 1.0)
+    out = tracker.step(1.05, _walking(1.05))
+    assert out.phase == TrackerPhase.COUNTDOWN
+    assert out.countdown_remaining_s == pytest.approx(0.05)
+
+
+def test_before_any_sample_the_targets_carry_no_foot_force():
+    out = _tracker().step(0.0, None)
+    assert (out.targets.left_foot_force_n, out.targets.right_foot_force_n) == (0.0, 0.0)
+
+
+def test_a_sample_without_a_finite_time_is_rejected_as_invalid():
+    tracker = _tracker(countdown_s=0.0)
+    out = tracker.step(0.0, _sample(math.nan))
+    assert out.rejection is not None and out.rejection.kind == "invalid"
+    assert (out.rejection.field, out.rejection.reason) == ("t_s", "non-finite time")
+
+
+def test_hold_reports_no_countdown_and_a_finished_blend():
+    tracker = _tracker(countdown_s=0.1, blend_s=0.1)
+    _run(tracker, 0.0, 0.3, _walking)
+    tracker.set_mode(TrackerMode.HOLD, 0.3)
+    out = tracker.step(0.302, _walking(0.302))
+    assert out.phase == TrackerPhase.HOLD
+    assert (out.countdown_remaining_s, out.blend_ratio) == (0.0, 1.0)
