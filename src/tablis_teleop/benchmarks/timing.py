@@ -2,7 +2,7 @@
 
     ./bringup_scripts/teleop bench timing [--graph unilateral] [--duration 5]
         [--scenario walk_forward] [--link PROFILE] [--seed N] [--set NODE.KEY=VALUE ...]
-        [--checkout DIR] [--foxglove PORT]
+        [--checkout DIR] [--foxglove PORT [--viewer]]
 
 Runs ``teleop run`` as a user would (a subprocess, every node its own
 process) and samples ``/proc`` of its process tree every 0.5 s. Prints:
@@ -20,6 +20,12 @@ process) and samples ``/proc`` of its process tree every 0.5 s. Prints:
   profile's one-way delay each way) against what the loops saw in sim time:
   the tracker's ``master_sample_age_s`` and the master's ``feedback_age_s``
   (medians).
+
+``--foxglove PORT`` runs the graph with its live view; ``--viewer`` also
+connects a headless Foxglove client that subscribes to every channel
+(:mod:`~tablis_teleop.benchmarks.foxglove_viewer`) and prints what it
+received: the live view's cost with somebody watching (without a client
+it sends nothing).
 
 ``--checkout DIR`` runs another checkout of this project (a git worktree of
 an older commit, say) with this set-up's environment, for before/after
@@ -40,6 +46,7 @@ import sys
 import time
 from pathlib import Path
 
+from tablis_teleop.benchmarks.foxglove_viewer import HeadlessViewer, format_stats
 from tablis_teleop.orchestrator.graph import REPO_ROOT
 
 TELEOP = REPO_ROOT / "bringup_scripts" / "teleop"
@@ -49,6 +56,7 @@ SUMMARY = re.compile(
     r"(?P<steps>\d+) steps, (?P<stale>\d+) stale commands, (?P<overruns>\d+) overruns"
 )
 NODE = re.compile(r"__node:=(\S+)")
+LIVE_VIEW_URL = re.compile(r"live view: (ws://\S+)")
 
 
 def _name(cmdline: str) -> str:
@@ -106,6 +114,11 @@ def main(argv: list[str] | None = None) -> int:
         help="with the live view (teleop run --foxglove PORT; 0 = a free port)",
     )
     ap.add_argument(
+        "--viewer",
+        action="store_true",
+        help="with --foxglove: connect a headless viewer subscribed to every channel",
+    )
+    ap.add_argument(
         "--record",
         type=Path,
         default=None,
@@ -113,6 +126,9 @@ def main(argv: list[str] | None = None) -> int:
         help="record the run (then also print the link delay seen in sim time)",
     )
     args = ap.parse_args(argv)
+    if args.viewer and args.foxglove is None:
+        print("timing: --viewer needs --foxglove PORT (the live view it watches)", file=sys.stderr)
+        return 2
     cmd = [str(TELEOP), "run", "--graph", args.graph, "--duration", f"{args.duration:g}"]
     for flag, value in (
         ("--scenario", args.scenario),
@@ -150,6 +166,7 @@ def main(argv: list[str] | None = None) -> int:
     at_ready: dict[int, tuple[str, float]] | None = None
     ready_s = None
     last: dict[int, tuple[str, float]] = {}
+    viewer = None
     os.set_blocking(proc.stdout.fileno(), False)
     while proc.poll() is None:
         for line in iter(proc.stdout.readline, ""):
@@ -157,6 +174,9 @@ def main(argv: list[str] | None = None) -> int:
             if at_ready is None and " ready in " in line:
                 ready_s = time.monotonic() - started
                 at_ready = _tree_cpu(proc.pid)
+            url = LIVE_VIEW_URL.search(line) if args.viewer and viewer is None else None
+            if url is not None:
+                viewer = HeadlessViewer(url.group(1))
         sample = _tree_cpu(proc.pid)
         for pid, (name, cpu_s) in sample.items():
             known = last.get(pid, (name, 0.0))[0]
@@ -189,6 +209,22 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{'total':28s} {total_start:13.2f} {total:12.2f} {1000.0 * total / sim_s:15.0f}")
     if args.record is not None:
         _print_link_delay(args.record)
+    if args.viewer:
+        return _report_viewer(viewer)
+    return 0
+
+
+def _report_viewer(viewer: HeadlessViewer | None) -> int:
+    """Print what the headless viewer received; 1 when it saw nothing (no measurement)."""
+    if viewer is None:
+        print("timing: --viewer: the run printed no live view URL", file=sys.stderr)
+        return 1
+    stats = viewer.close()
+    for line in format_stats(stats):
+        print(line)
+    if viewer.error is not None or stats.messages == 0:
+        print(f"timing: --viewer received nothing ({viewer.error!r})", file=sys.stderr)
+        return 1
     return 0
 
 

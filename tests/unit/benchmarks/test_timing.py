@@ -37,3 +37,8 @@ def test_tree_cpu_finds_a_busy_child_and_counts_its_cpu():
 def test_a_checkout_without_the_package_is_refused(tmp_path, capsys):
     assert timing.main(["--checkout", str(tmp_path)]) == 2
     assert "no src/tablis_teleop" in capsys.readouterr().err
+
+
+def test_a_viewer_without_a_live_view_is_refused(capsys):
+    assert timing.main(["--viewer"]) == 2
+    assert "--viewer needs --foxglove" in capsys.readouterr().err
