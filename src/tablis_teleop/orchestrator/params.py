@@ -33,6 +33,26 @@ from tablis_teleop.core.config import config_from_mapping
 from tablis_teleop.core.errors import ConfigError
 from tablis_teleop.orchestrator.graph import CONFIG_DIR, Graph, NodeSpec, load_yaml
 
+ROBOT_LAYER_DIR = CONFIG_DIR / "params" / "robots"
+
+
+def robot_layer_path(robot: str, source: str = "command line") -> Path:
+    """``config/params/robots/<robot>.yaml``; a ConfigError naming the robots there are.
+
+    A robot without a parameter layer is refused rather than run as the graph's
+    default robot: the nodes would drive Talos while the run says ``robot``.
+    """
+    path = ROBOT_LAYER_DIR / f"{robot}.yaml"
+    if path.is_file():
+        return path
+    drivable = ", ".join(sorted(p.stem for p in ROBOT_LAYER_DIR.glob("*.yaml")))
+    described = ", ".join(sorted(p.stem for p in (CONFIG_DIR / "robots").glob("*.yaml")))
+    reason = (
+        f"no parameter layer {path.name} in config/params/robots/: the node graphs drive "
+        f"{drivable} (the IK alone also loads the descriptions in config/robots/: {described})"
+    )
+    raise ConfigError(source, "--robot" if source == "command line" else "robot", robot, reason)
+
 
 @dataclass(frozen=True)
 class Layer:
@@ -144,9 +164,8 @@ def resolve_layers(
     layers = [Layer(str(p), ros_params_section(p, load_yaml(p), node)) for p in node.params_files]
     layers.append(Layer(f"{graph.path}: nodes[{node.name}].params", flatten(node.params)))
     if robot:
-        path = CONFIG_DIR / "params" / "robots" / f"{robot}.yaml"
-        if path.is_file():
-            layers.append(Layer(str(path), ros_params_section(path, load_yaml(path), node)))
+        path = robot_layer_path(robot, "command line" if robot != graph.robot else str(graph.path))
+        layers.append(Layer(str(path), ros_params_section(path, load_yaml(path), node)))
     if scenario:
         path = CONFIG_DIR / "scenarios" / f"{scenario}.yaml"
         data = load_yaml(path)

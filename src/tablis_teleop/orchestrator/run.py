@@ -72,6 +72,7 @@ from tablis_teleop.orchestrator.params import (
     config_class,
     nest_for_yaml,
     resolve_params,
+    robot_layer_path,
     write_params_file,
 )
 from tablis_teleop.orchestrator.progress import RunProgress
@@ -295,6 +296,8 @@ def make_plan(options: RunOptions) -> Plan:
 
         live_view = live_view_spec(graph, options.foxglove_port, options.only_host)
     check_sets_target_nodes(graph, options.sets, extra_nodes=[live_view] if live_view else [])
+    if options.robot is not None:
+        robot_layer_path(options.robot)  # refused before anything starts, listing the robots
     if options.link is not None and not graph.multi_host and graph.link_profile is None:
         reason = f"graph {graph.name!r} has no link (no hosts, no 'link' section)"
         raise ConfigError("command line", "--link", options.link, reason)

@@ -311,3 +311,23 @@ def test_preflight_stops_the_plan_on_a_malformed_replay_file(tmp_path):
 def test_preflight_passes_for_the_shipped_scenarios():
     plan = make_plan(RunOptions(graph="unilateral", scenario="walk_forward"))
     assert any(p.name == "operator_tracker" for p in plan.nodes)
+
+
+def test_a_robot_without_a_parameter_layer_is_refused_listing_the_robots():
+    # romeo has an IK description (config/robots/) but no node parameters: running the
+    # graph would drive Talos while run.yaml said romeo.
+    for robot in ("romeo", "nosuch"):
+        with pytest.raises(ConfigError) as err:
+            make_plan(RunOptions(graph="unilateral", robot=robot))
+        assert (err.value.source, err.value.key, err.value.value) == (
+            "command line",
+            "--robot",
+            robot,
+        )
+        assert "the node graphs drive talos" in err.value.reason
+        assert "config/robots/: romeo, talos" in err.value.reason
+
+
+def test_the_default_robot_layer_reaches_every_node():
+    plan = make_plan(RunOptions(graph="unilateral", robot="talos"))
+    assert {p.params.get("robot") for p in plan.nodes if "robot" in p.params} == {"talos"}
