@@ -25,11 +25,19 @@ many minutes of wall time (the mutants not reached are counted "not checked";
 mutmut starts with the mutants whose tests are fastest, so a cut run is not a
 fair sample: prefer ``--max-mutants``).
 
-Prints one row per package (mutants, killed, survived, no tests, timeout,
-other, not checked, score = killed + timeout over the checked mutants, wall
-time), then every surviving mutant as ``file:line  old → new``. ``--out DIR``
-writes ``mutation.json`` and ``mutation.md`` with the same. Not part of the
-test command (too slow).
+Survivors that no test can kill (the mutant behaves exactly as the code) are
+listed with the reason in ``tests/unit/mutation_equivalents.yaml`` (name, the
+mutation as printed here, reason); a survivor listed there with the same
+mutation is counted "equivalent", not "survived". A listed name whose mutation
+differs (the function was edited, mutmut numbers its mutants anew) stays
+"survived" with a note to re-check it.
+
+Prints one row per package (mutants, killed, survived, equivalent, no tests,
+timeout, other, not checked, score = killed + timeout over the checked
+mutants that are not equivalent, wall time), then every surviving mutant as
+``file:line  old → new`` and every equivalent one with its reason. ``--out
+DIR`` writes ``mutation.json`` and ``mutation.md`` with the same. Not part of
+the test command (too slow).
 """
 
 from __future__ import annotations
@@ -48,6 +56,9 @@ from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
+import yaml
+
+from tablis_teleop.core.errors import ConfigError
 from tablis_teleop.orchestrator.graph import REPO_ROOT
 
 CORE = "src/tablis_teleop/core"
@@ -74,10 +85,13 @@ TESTS: dict[str, tuple[str, ...]] = {
 # mutmut's verdicts (``mutmut results --all true``) grouped into our columns.
 KILLED = "killed"
 SURVIVED = "survived"
+EQUIVALENT = "equivalent"  # survived, and listed in EQUIVALENTS with this mutation
 NO_TESTS = "no tests"
 TIMEOUT = "timeout"
 NOT_CHECKED = "not checked"
-COLUMNS = (KILLED, SURVIVED, NO_TESTS, TIMEOUT, "other", NOT_CHECKED)
+COLUMNS = (KILLED, SURVIVED, EQUIVALENT, NO_TESTS, TIMEOUT, "other", NOT_CHECKED)
+
+EQUIVALENTS = REPO_ROOT / "tests/unit/mutation_equivalents.yaml"
 
 # mutmut has no generate-only command: a run filtered on a name that matches no
 # mutant writes the mutants and the test statistics, then stops (exit 1).
@@ -122,6 +136,7 @@ class Mutant:
     file: str
     line: int | None = None
     mutation: str = ""
+    reason: str = ""  # why it is equivalent (EQUIVALENT only)
 
 
 @dataclass
@@ -140,9 +155,9 @@ class PackageResult:
         return {col: c.get(col, 0) for col in COLUMNS}
 
     def score(self) -> float | None:
-        """Killed + timeout over the checked mutants (%), None when none was checked."""
+        """Killed + timeout over the checked, not equivalent mutants (%); None if none."""
         c = self.counts()
-        checked = len(self.mutants) - c[NOT_CHECKED]
+        checked = len(self.mutants) - c[NOT_CHECKED] - c[EQUIVALENT]
         return 100.0 * (c[KILLED] + c[TIMEOUT]) / checked if checked else None
 
     def survivors(self) -> list[Mutant]:
@@ -151,6 +166,64 @@ class PackageResult:
             (m for m in self.mutants if m.status == SURVIVED),
             key=lambda m: (m.file, m.line or 0, m.name),
         )
+
+    def equivalents(self) -> list[Mutant]:
+        """The survivors listed as equivalent, in file and line order."""
+        return sorted(
+            (m for m in self.mutants if m.status == EQUIVALENT),
+            key=lambda m: (m.file, m.line or 0, m.name),
+        )
+
+
+def load_equivalents(path: Path = EQUIVALENTS) -> dict[str, tuple[str, str]]:
+    """Mutant name → (mutation, reason) from the list of equivalent mutants.
+
+    The file maps each package to a list of ``{mutant, mutation, reason}``;
+    a missing file is an empty list. Raises ConfigError (file, key, value)
+    for anything else.
+    """
+    if not path.exists():
+        return {}
+    data = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
+    if not isinstance(data, dict):
+        raise ConfigError(str(path), "(top level)", type(data).__name__, "expected a mapping")
+    out: dict[str, tuple[str, str]] = {}
+    for package, entries in data.items():
+        if package not in TESTS:
+            raise ConfigError(str(path), str(package), package, f"not a package of {sorted(TESTS)}")
+        if not isinstance(entries, list):
+            raise ConfigError(str(path), str(package), entries, "expected a list of mutants")
+        for i, entry in enumerate(entries):
+            key = f"{package}[{i}]"
+            if not isinstance(entry, dict) or set(entry) != {"mutant", "mutation", "reason"}:
+                raise ConfigError(str(path), key, entry, "expected keys mutant, mutation, reason")
+            values = [entry[k] for k in ("mutant", "mutation", "reason")]
+            if not all(isinstance(v, str) and v.strip() for v in values):
+                raise ConfigError(str(path), key, entry, "mutant, mutation, reason must be text")
+            name, mutation, reason = (v.strip() for v in values)
+            if not name.startswith(f"tablis_teleop.core.{package}."):
+                raise ConfigError(str(path), f"{key}.mutant", name, f"not a mutant of {package}")
+            if name in out:
+                raise ConfigError(str(path), f"{key}.mutant", name, "listed twice")
+            out[name] = (mutation, reason)
+    return out
+
+
+def mark_equivalents(
+    mutants: Sequence[Mutant], equivalents: dict[str, tuple[str, str]]
+) -> list[str]:
+    """Survivors listed with the same mutation become EQUIVALENT; notes on stale entries."""
+    notes = []
+    for m in mutants:
+        if m.status != SURVIVED or m.name not in equivalents:
+            continue
+        mutation, reason = equivalents[m.name]
+        if mutation == m.mutation:
+            m.status, m.reason = EQUIVALENT, reason
+        else:
+            short = m.name.rpartition(".")[2]
+            notes.append(f"{short} is listed equivalent for '{mutation}', but is now: re-check it")
+    return notes
 
 
 def parse_results(text: str) -> dict[str, str]:
@@ -332,6 +405,7 @@ def run_package(package: str, args: argparse.Namespace) -> PackageResult:
     if max_mutants <= 0:
         all_names = names = mutant_names(work / "mutants", package)
     mutants = collect(work, names)
+    notes += mark_equivalents(mutants, load_equivalents())
     if all(m.status == NOT_CHECKED for m in mutants):
         notes.append(f"no mutant was checked (see {log})")
     return PackageResult(package, mutants, time.monotonic() - t0, len(all_names), notes)
@@ -362,6 +436,11 @@ def survivors_text(results: Sequence[PackageResult]) -> str:
         for m in r.survivors():
             where = f"{m.file}:{m.line}" if m.line else m.file
             lines.append(f"  {where}  {m.mutation}  ({m.name.rpartition('.')[2]})")
+        if r.equivalents():
+            lines.append(f"{r.package}: {len(r.equivalents())} equivalent ({EQUIVALENTS.name})")
+        for m in r.equivalents():
+            where = f"{m.file}:{m.line}" if m.line else m.file
+            lines.append(f"  {where}  {m.mutation}  ({m.name.rpartition('.')[2]}): {m.reason}")
     return "\n".join(lines)
 
 

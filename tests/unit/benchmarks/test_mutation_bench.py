@@ -6,9 +6,11 @@ import json
 import tomllib
 
 import pytest
+import yaml
 
 from tablis_teleop.benchmarks import mutation
 from tablis_teleop.benchmarks.mutation import Mutant, PackageResult
+from tablis_teleop.core.errors import ConfigError
 
 TERMS = "tablis_teleop.core.haptics.terms"
 
@@ -87,6 +89,7 @@ def test_the_sample_is_seeded_bounded_and_all_when_zero():
 
 def test_scores_count_killed_and_timeouts_over_the_checked_mutants(tmp_path):
     statuses = ["killed", "killed", "timeout", "survived", "no tests", "segfault", "not checked"]
+    statuses.append("equivalent")
     mutants = [
         Mutant(f"{TERMS}.x_f__mutmut_{i}", s, "src/tablis_teleop/core/haptics/terms.py", 40 - i)
         for i, s in enumerate(statuses)
@@ -96,16 +99,18 @@ def test_scores_count_killed_and_timeouts_over_the_checked_mutants(tmp_path):
     assert result.counts() == {
         "killed": 2,
         "survived": 1,
+        "equivalent": 1,
         "no tests": 1,
         "timeout": 1,
         "other": 1,
         "not checked": 1,
     }
-    assert result.score() == 50.0  # (2 + 1) / 6 checked
+    assert result.score() == 50.0  # (2 + 1) / 6 checked and not equivalent
     assert [m.line for m in result.survivors()] == [37]
+    assert [m.line for m in result.equivalents()] == [33]
     assert PackageResult("x", [Mutant("n", "not checked", "f")], 1.0, 1).score() is None
     row = mutation.table([result]).splitlines()[-1]
-    assert row == "| haptics | 7 of 2161 | 2 | 1 | 1 | 1 | 1 | 1 | 50.0 | 1.5 |"
+    assert row == "| haptics | 8 of 2161 | 2 | 1 | 1 | 1 | 1 | 1 | 1 | 50.0 | 1.5 |"
     text = mutation.survivors_text([result])
     assert "src/tablis_teleop/core/haptics/terms.py:37  a <= b → a < b  (x_f__mutmut_3)" in text
     mutation.write_summary(tmp_path, [result], ["--package", "haptics"])
@@ -146,3 +151,53 @@ def test_a_bad_jobs_count_is_a_usage_error(capsys):
         mutation.main(["--jobs", "0"])
     assert exit_.value.code == 2
     assert "--jobs must be at least 1" in capsys.readouterr().err
+
+
+def _entry(package="haptics", **kw):
+    entry = {"mutant": f"{TERMS}.x_f__mutmut_1", "mutation": "a <= b → a < b", "reason": "same"}
+    return {package: [{**entry, **kw}]}
+
+
+def test_a_listed_survivor_with_the_same_mutation_counts_equivalent_and_a_changed_one_does_not(
+    tmp_path,
+):
+    path = tmp_path / "equivalents.yaml"
+    path.write_text(yaml.safe_dump(_entry(reason="both branches give tol"), allow_unicode=True))
+    listed = mutation.load_equivalents(path)
+    assert listed == {f"{TERMS}.x_f__mutmut_1": ("a <= b → a < b", "both branches give tol")}
+    same = Mutant(f"{TERMS}.x_f__mutmut_1", "survived", "f.py", 3, "a <= b → a < b")
+    edited = Mutant(f"{TERMS}.x_f__mutmut_1", "survived", "f.py", 3, "a < b → a <= b")
+    killed = Mutant(f"{TERMS}.x_f__mutmut_1", "killed", "f.py", 3)
+    assert mutation.mark_equivalents([same, killed], listed) == []
+    assert (same.status, same.reason) == ("equivalent", "both branches give tol")
+    assert killed.status == "killed"
+    notes = mutation.mark_equivalents([edited], listed)
+    assert edited.status == "survived" and "x_f__mutmut_1" in notes[0] and "re-check" in notes[0]
+    assert mutation.load_equivalents(tmp_path / "absent.yaml") == {}
+
+
+@pytest.mark.parametrize(
+    ("data", "key"),
+    [
+        ([1, 2], "(top level)"),
+        ({"nowhere": []}, "nowhere"),
+        ({"haptics": {"a": 1}}, "haptics"),
+        (_entry(reason=""), "haptics[0]"),
+        ({"haptics": [{"mutant": "x"}]}, "haptics[0]"),
+        (_entry(package="balance"), "balance[0].mutant"),
+        ({"haptics": _entry()["haptics"] * 2}, "haptics[1].mutant"),
+    ],
+)
+def test_a_bad_list_of_equivalents_names_file_key_and_value(tmp_path, data, key):
+    path = tmp_path / "equivalents.yaml"
+    path.write_text(yaml.safe_dump(data, allow_unicode=True))
+    with pytest.raises(ConfigError) as err:
+        mutation.load_equivalents(path)
+    assert err.value.source == str(path) and err.value.key == key
+
+
+def test_the_checkouts_list_of_equivalents_loads_and_gives_a_reason_for_each():
+    listed = mutation.load_equivalents()
+    assert listed, "tests/unit/mutation_equivalents.yaml lists no mutant"
+    for name, (change, reason) in listed.items():
+        assert "__mutmut_" in name and " → " in change and len(reason) > 20, name
