@@ -34,7 +34,8 @@ differs (the function was edited, mutmut numbers its mutants anew) stays
 
 Prints one row per package (mutants, killed, survived, equivalent, no tests,
 timeout, other, not checked, score = killed + timeout over the checked
-mutants that are not equivalent, wall time), then every surviving mutant as
+mutants that are not equivalent, with its 95 % Wilson interval when a sample
+stands for the package, wall time), then every surviving mutant as
 ``file:line  old → new`` and every equivalent one with its reason. ``--out
 DIR`` writes ``mutation.json`` and ``mutation.md`` with the same. Not part of
 the test command (too slow).
@@ -57,6 +58,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import yaml
+from scipy.stats import binomtest
 
 from tablis_teleop.core.errors import ConfigError
 from tablis_teleop.orchestrator.graph import REPO_ROOT
@@ -166,6 +168,15 @@ class PackageResult:
             (m for m in self.mutants if m.status == SURVIVED),
             key=lambda m: (m.file, m.line or 0, m.name),
         )
+
+    def score_interval(self) -> tuple[float, float] | None:
+        """95 % Wilson interval of the score (%): a sample's score estimates the package's."""
+        c = self.counts()
+        checked = len(self.mutants) - c[NOT_CHECKED] - c[EQUIVALENT]
+        if not checked:
+            return None
+        ci = binomtest(c[KILLED] + c[TIMEOUT], checked).proportion_ci(0.95, method="wilson")
+        return 100.0 * ci.low, 100.0 * ci.high
 
     def equivalents(self) -> list[Mutant]:
         """The survivors listed as equivalent, in file and line order."""
@@ -413,7 +424,7 @@ def run_package(package: str, args: argparse.Namespace) -> PackageResult:
 
 def table(results: Sequence[PackageResult]) -> str:
     """The per-package score table (markdown)."""
-    head = ["package", "mutants", *COLUMNS, "score %", "wall min"]
+    head = ["package", "mutants", *COLUMNS, "score %", "95 % interval", "wall min"]
     rows = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in results:
         c = r.counts()
@@ -422,7 +433,9 @@ def table(results: Sequence[PackageResult]) -> str:
             f" of {r.sampled_from}" if r.sampled_from > len(r.mutants) else ""
         )
         cells = [r.package, total, *(str(c[k]) for k in COLUMNS)]
-        cells += ["-" if score is None else f"{score:.1f}", f"{r.wall_s / 60:.1f}"]
+        ci = r.score_interval()
+        cells += ["-" if score is None else f"{score:.1f}"]
+        cells += ["-" if ci is None else f"{ci[0]:.0f}-{ci[1]:.0f}", f"{r.wall_s / 60:.1f}"]
         rows.append("| " + " | ".join(cells) + " |")
     return "\n".join(rows)
 
@@ -450,7 +463,13 @@ def write_summary(out: Path, results: Sequence[PackageResult], argv: Sequence[st
     data = {
         "command": ["teleop", "bench", "mutation", *argv],
         "packages": [
-            {**asdict(r), "counts": r.counts(), "score_percent": r.score()} for r in results
+            {
+                **asdict(r),
+                "counts": r.counts(),
+                "score_percent": r.score(),
+                "score_interval_95_percent": r.score_interval(),
+            }
+            for r in results
         ],
     }
     (out / "mutation.json").write_text(json.dumps(data, indent=2, ensure_ascii=False) + "\n")

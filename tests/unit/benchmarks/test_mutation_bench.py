@@ -106,11 +106,13 @@ def test_scores_count_killed_and_timeouts_over_the_checked_mutants(tmp_path):
         "not checked": 1,
     }
     assert result.score() == 50.0  # (2 + 1) / 6 checked and not equivalent
+    lo, hi = result.score_interval()
+    assert lo == pytest.approx(18.8, abs=0.1) and hi == pytest.approx(81.2, abs=0.1)  # Wilson
     assert [m.line for m in result.survivors()] == [37]
     assert [m.line for m in result.equivalents()] == [33]
     assert PackageResult("x", [Mutant("n", "not checked", "f")], 1.0, 1).score() is None
     row = mutation.table([result]).splitlines()[-1]
-    assert row == "| haptics | 8 of 2161 | 2 | 1 | 1 | 1 | 1 | 1 | 1 | 50.0 | 1.5 |"
+    assert row == "| haptics | 8 of 2161 | 2 | 1 | 1 | 1 | 1 | 1 | 1 | 50.0 | 19-81 | 1.5 |"
     text = mutation.survivors_text([result])
     assert "src/tablis_teleop/core/haptics/terms.py:37  a <= b → a < b  (x_f__mutmut_3)" in text
     mutation.write_summary(tmp_path, [result], ["--package", "haptics"])
