@@ -29,3 +29,54 @@ balance:
   reason: every point set then goes to the exact monotone chain instead of scipy's qhull, which returns
     the same counter-clockwise hull with collinear points dropped; only the (unspecified) start vertex,
     points collinear to ~1e-16 m and speed differ
+stabilizer:
+- mutant: tablis_teleop.core.stabilizer.command_guard.xǁCommandGuardǁ_start_hold__mutmut_7
+  mutation: posture = targets_from_posture(self.robot, q_from, self._data) → posture = targets_from_posture(self.robot,
+    q_from, )
+  reason: targets_from_posture makes fresh data when none is passed and gives the same targets; the guard's
+    only other reader of that data, _com, reruns the forward kinematics of its own q (centerOfMass(model,
+    data, q, False))
+- mutant: tablis_teleop.core.stabilizer.stabilizer.xǁStabilizerǁ_update_compliance__mutmut_38
+  mutation: polygons[1] if planned[1] else None, → polygons[1] if (planned[1]) or True else None,
+  reason: 'origins[1] is None exactly when not planned[1], and distribute_zmp reads the right polygon
+    only when the right origin is not None: the extra polygon is never used'
+- mutant: tablis_teleop.core.stabilizer.stabilizer.xǁStabilizerǁreset__mutmut_36
+  mutation: 'self._previous_com_ref: Vec | None = None → self._previous_com_ref: Vec | None = ""'
+  reason: reset() also sets _previous_com to None, so the first step() takes its 'is None' branch and
+    overwrites _previous_com_ref before anything reads it (the two are always assigned together)
+haptics:
+- mutant: tablis_teleop.core.haptics.floor.xǁFloorOdometryǁupdate__mutmut_40
+  mutation: sum(wi * g[0] for wi, g in zip(w, increments, strict=True)), → sum(wi * g[0] for wi, g in
+    zip(w, increments, strict=None)),
+  reason: w is built with one weight per increment, so the zipped sequences always have equal length and
+    strict is never exercised
+- mutant: tablis_teleop.core.haptics.floor.xǁFloorOdometryǁupdate__mutmut_60
+  mutation: sum(wi * g[2] for wi, g in zip(w, increments, strict=True)), → sum(wi * g[2] for wi, g in
+    zip(w, increments, strict=None)),
+  reason: 'as for mutmut_40: len(w) == len(increments) by construction'
+- mutant: tablis_teleop.core.haptics.shaping.x_transfer_function__mutmut_16
+  mutation: b_l, a_l = signal.butter(config.order, w_low, btype="low", analog=True) → b_l, a_l = signal.butter(config.order,
+    w_low, analog=True)
+  reason: scipy.signal.butter's btype defaults to 'low' (scipy 1.17.1), so dropping the argument designs
+    the same filter
+kinematics:
+- mutant: tablis_teleop.core.kinematics.whole_body_ik.x__cholesky_solve__mutmut_19
+  mutation: solution, info = lapack.dpotrs(factor, rhs, lower=False) → solution, info = lapack.dpotrs(factor,
+    rhs, )
+  reason: lapack.dpotrs's lower defaults to 0 (scipy 1.17.1), the value passed
+- mutant: tablis_teleop.core.kinematics.whole_body_ik.x__selection__mutmut_11
+  mutation: return slice(0, 3) if indices.tolist() == [0, 1, 2] else indices → return slice(0, 3) if indices.tolist()
+    == [0, 2, 2] else indices
+  reason: row selections are sorted and duplicate-free (RowsConfig rejects duplicates), so [0, 2, 2] never
+    occurs; for [0, 1, 2] the index array picks the same values the slice does, and every use only reads
+    them
+operator:
+- mutant: tablis_teleop.core.operator.replay.x__recording__mutmut_70
+  mutation: poses = np.asarray([rows[i] for i in kept], dtype=np.float64).reshape(-1, len(TRACKERS), 7)
+    → poses = np.asarray([rows[i] for i in kept], ).reshape(-1, len(TRACKERS), 7)
+  reason: all three loaders (CSV, JSON, ROS 2 bag) hand _recording float64 rows, so np.asarray infers
+    float64 without the dtype
+- mutant: tablis_teleop.core.operator.tracker.xǁOperatorTrackerǁset_mode__mutmut_6
+  mutation: self._synced = False → self._synced = None
+  reason: '_synced is private and read only as a truth value (tracker.py: if self._synced, self._synced
+    and ..., if not self._synced), where None and False act alike'

@@ -6,7 +6,7 @@
 
 For each package of ``core/`` (``balance``, ``kinematics``, ``stabilizer``,
 ``haptics``, ``operator``; ``--package`` to choose, repeatable) the source
-tree, ``tests/unit`` and ``config/`` are copied to ``WORK_ROOT/mutation-NAME/``
+tree, ``tests/unit``, ``config/`` and ``interfaces/`` are copied to ``WORK_ROOT/mutation-NAME/``
 and mutmut runs there (it writes its ``mutants/`` tree beside that copy), so
 the checkout is never touched; ``--reuse`` keeps an earlier copy with its
 mutants and mutmut's test statistics (to test another sample without redoing
@@ -297,7 +297,7 @@ def mutmut_config(package: str) -> str:
     return f"""[tool.mutmut]
 source_paths = ["src"]
 only_mutate = ["{CORE}/{package}/*"]
-also_copy = ["config", "mutation_fast_first.py"]
+also_copy = ["config", "interfaces", "mutation_fast_first.py"]
 pytest_add_cli_args_test_selection = [{tests}]
 pytest_add_cli_args = ["-p", "mutation_fast_first", "-p", "no:cacheprovider"]
 # The statistics run already ran these tests on the unmutated code (mutmut stops
@@ -312,7 +312,7 @@ markers = ["netns: root", "slow: graph", "wallclock: timing"]
 
 
 def prepare_work_dir(work: Path, package: str, reuse: bool = False) -> None:
-    """A fresh copy of what the tests need (src, tests/unit, config) and mutmut's config.
+    """A fresh copy of what the tests need (src, tests/unit, config, interfaces), mutmut's config.
 
     With ``reuse`` the sources, tests and mutants of an earlier copy are kept.
     """
@@ -324,6 +324,7 @@ def prepare_work_dir(work: Path, package: str, reuse: bool = False) -> None:
         shutil.copytree(REPO_ROOT / "tests/unit", work / "tests/unit", ignore=ignore)
         shutil.copy2(REPO_ROOT / "tests/conftest.py", work / "tests/conftest.py")
         shutil.copytree(REPO_ROOT / "config", work / "config", ignore=ignore)
+        shutil.copytree(REPO_ROOT / "interfaces", work / "interfaces", ignore=ignore)
     (work / "mutation_fast_first.py").write_text(_FAST_FIRST_PLUGIN)
     (work / "pyproject.toml").write_text(mutmut_config(package))
 

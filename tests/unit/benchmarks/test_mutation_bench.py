@@ -138,6 +138,7 @@ def test_the_work_copy_is_made_outside_the_checkout_and_kept_with_reuse(tmp_path
     mutation.prepare_work_dir(work, "haptics")
     assert (work / "src/tablis_teleop/core/haptics/terms.py").exists()
     assert (work / "tests/unit/core/haptics").is_dir() and (work / "config").is_dir()
+    assert (work / "interfaces/tablis_interfaces/msg/WholeBodyTargets.msg").exists()
     assert "core/haptics/*" in (work / "pyproject.toml").read_text()
     (work / "mutants").mkdir()
     (work / "mutants/mutmut-stats.json").write_text("{}")

@@ -49,7 +49,7 @@ class VirtualFloorConfig:
         0.0, "a sole lower than floor + this is in stance (m)", lo=-0.1, hi=0.1
     )
     contact_off_m: float = param(
-        0.005, "a stance sole higher than floor + this is lifted (m)", lo=-0.1, hi=0.2
+        0.005, "a stance sole at or above floor + this is lifted (m)", lo=-0.1, hi=0.2
     )
     max_floor_rate_mps: float = param(
         0.2, "fastest change of a foot's floor height (m/s)", lo=1e-3, hi=10.0

@@ -237,13 +237,12 @@ class IkTargets:
                     if target.position_m is not None:
                         positions.append(target.position_m)
                     rotations.append(target.rotation)
-            p = np.asarray(positions, dtype=float).reshape(-1, 3) if positions else np.zeros((0, 3))
-            r = (
-                np.asarray(rotations, dtype=float).reshape(-1, 3, 3)
-                if rotations
-                else np.zeros((0, 3, 3))
-            )
-            ok = bool(np.isfinite(p).all() and np.isfinite(r).all())
+            p = np.asarray(positions, dtype=float) if positions else np.zeros((0, 3))
+            r = np.asarray(rotations, dtype=float) if rotations else np.zeros((0, 3, 3))
+            # Stacked, each field must have exactly its own shape (a reshape of the
+            # batch would let a (3, 1) position or a flat rotation through).
+            ok = p.shape == (len(p), 3) and r.shape == (len(r), 3, 3)
+            ok = ok and bool(np.isfinite(p).all() and np.isfinite(r).all())
             if ok and len(r):
                 gram = np.matmul(r.transpose(0, 2, 1), r) - np.eye(3)
                 # Orthonormal leaves det R = ±1; −1 is a reflection.

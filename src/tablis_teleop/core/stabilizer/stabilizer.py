@@ -339,7 +339,10 @@ class Stabilizer:
         self.hand_load_n = self.hand_load_n + blend * (fz - self.hand_load_n)
         support = self.robot.mass_kg * c.gravity_mps2 - float(self.hand_load_n.sum())
         if support <= 0.0:
-            return  # the hands hold the robot up: no standing balance to correct
+            # The hands hold the robot up: no standing balance to correct (a shift kept
+            # from the cycles before, saturated as the support fell to 0, would stay).
+            self.hand_load_shift = np.zeros(2)
+            return
         moment = np.zeros(2)
         for fid, load in zip(self._hand_ids, self.hand_load_n, strict=True):
             r = pin.updateFramePlacement(self._model, self._est_data, fid).translation

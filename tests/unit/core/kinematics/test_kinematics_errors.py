@@ -435,3 +435,26 @@ def test_peak_limited_duration_grows_with_the_current_speed() -> None:
     assert spline_duration(delta, qd, v_avg, 0.002, "peak_limited") == pytest.approx(0.3125)
     assert spline_duration(delta, qd, v_avg, 0.5) == 0.5
     assert spline_duration(delta, qd, v_avg, 0.002, min_duration_s=0.4) == 0.4
+
+
+@pytest.mark.parametrize(
+    ("com", "field"),
+    [(np.zeros((3, 1)), "com_position_m"), (np.zeros((1, 3)), "com_position_m")],
+)
+def test_a_com_target_of_the_wrong_shape_is_rejected_even_alone(com, field):
+    """The batch check of IkTargets.validate must not pass what the field check rejects.
+
+    A COM-only target of shape (3, 1) or (1, 3) stacked to a batch that reshaped to
+    (n, 3); it reached the IK as a plain ValueError (or silently, for (1, 3)).
+    """
+    with pytest.raises(InputRejected) as err:
+        IkTargets(com, None, None, None, None).validate()
+    assert err.value.field == field
+
+
+def test_a_flat_rotation_target_is_rejected_even_alone():
+    """A (9,) rotation as the only oriented target is named, not reshaped into a matrix."""
+    flat = FrameTarget(None, np.eye(3).reshape(9))
+    with pytest.raises(InputRejected) as err:
+        IkTargets(None, None, None, None, None, head=flat).validate()
+    assert err.value.field == "head.orientation"

@@ -168,6 +168,30 @@ def held_load(robot, q, zmp_xy, stamp_ns, hand_force_n):
     return dataclasses.replace(s, left_hand=hand, right_hand=hand)
 
 
+def test_hands_that_take_over_the_robots_weight_leave_no_balance_shift(robot):
+    """Hands pulled up by more than the robot's weight: the shift of the loads before is dropped.
+
+    As the support m g - sum(F_z) falls towards zero the shift saturates; once the
+    hands carry the robot there is no standing balance to correct, so it is zero
+    again (it stayed saturated before this was fixed).
+    """
+    cmd = command(robot)
+    weight = robot.mass_kg * 9.80665
+    config = StabilizerConfig(hand_load_compensation=True, hand_load_time_constant_s=0.002)
+    stabilizer = Stabilizer(robot, config)
+    k = 0
+    for share in (0.45, 0.6):  # each hand: nearly half the weight up, then more than half
+        for _ in range(20):
+            force = (0.0, 0.0, share * weight)
+            stabilizer.step(held_load(robot, cmd.q, cmd.zmp_ref_m[:2], k * 2_000_000, force),
+                            cmd, DT)  # fmt: skip
+            k += 1
+        if share < 0.5:
+            assert np.abs(stabilizer.hand_load_shift).max() > 1e-3
+    assert stabilizer.hand_load_n.sum() > weight
+    np.testing.assert_array_equal(stabilizer.hand_load_shift, 0.0)
+
+
 def test_a_load_held_ahead_leans_the_com_back_until_it_balances(robot):
     """34 N down on each hand (a 7 kg pallet) ahead of the COM: the IK's COM target moves back.
 
