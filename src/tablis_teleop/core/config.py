@@ -89,7 +89,7 @@ def _coerce(value: Any, annotation: Any, source: str, key: str) -> Any:
             raise ConfigError(source, key, value, f"expected {len(args)} items")
         return tuple(
             _coerce(v, a, source, f"{key}[{i}]")
-            for i, (v, a) in enumerate(zip(args, value, strict=True))
+            for i, (v, a) in enumerate(zip(value, args, strict=True))
         )
     if dataclasses.is_dataclass(annotation) and isinstance(annotation, type):
         if isinstance(value, annotation):

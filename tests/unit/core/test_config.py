@@ -51,3 +51,22 @@ def test_errors_name_file_key_value(mapping, key, reason):
     assert err.value.key == key
     assert reason in err.value.reason
     assert "config/params/x.yaml" in str(err.value)
+
+
+@dataclass(frozen=True)
+class Pair:
+    offset_m: tuple[float, float] = (0.0, 0.0)
+    label: tuple[str, int] = ("a", 1)
+
+
+def test_fixed_length_tuples_coerce_each_item_to_its_own_type():
+    """tuple[float, float] and mixed tuple[str, int] fields: item i takes type i (was swapped)."""
+    cfg = config_from_mapping(Pair, {"offset_m": [1, 2.5], "label": ["b", 3]}, "f.yaml")
+    assert cfg == Pair(offset_m=(1.0, 2.5), label=("b", 3))
+    assert isinstance(cfg.offset_m[0], float)
+    with pytest.raises(ConfigError) as err:
+        config_from_mapping(Pair, {"label": ["b", "three"]}, "f.yaml")
+    assert err.value.key == "label[1]"
+    with pytest.raises(ConfigError) as err:
+        config_from_mapping(Pair, {"offset_m": [1.0]}, "f.yaml")
+    assert err.value.key == "offset_m" and "expected 2 items" in err.value.reason

@@ -314,9 +314,9 @@ def test_preflight_passes_for_the_shipped_scenarios():
 
 
 def test_a_robot_without_a_parameter_layer_is_refused_listing_the_robots():
-    # romeo has an IK description (config/robots/) but no node parameters: running the
-    # graph would drive Talos while run.yaml said romeo.
-    for robot in ("romeo", "nosuch"):
+    # romeo and g1 have an IK description (config/robots/) but no node parameters: running
+    # the graph would drive Talos while run.yaml said romeo.
+    for robot in ("romeo", "g1", "nosuch"):
         with pytest.raises(ConfigError) as err:
             make_plan(RunOptions(graph="unilateral", robot=robot))
         assert (err.value.source, err.value.key, err.value.value) == (
@@ -325,7 +325,7 @@ def test_a_robot_without_a_parameter_layer_is_refused_listing_the_robots():
             robot,
         )
         assert "the node graphs drive talos" in err.value.reason
-        assert "config/robots/: romeo, talos" in err.value.reason
+        assert "config/robots/: g1, romeo, talos" in err.value.reason
 
 
 def test_the_default_robot_layer_reaches_every_node():

@@ -16,7 +16,8 @@ Fig 3.5 (``θ_JOINTS Δt`` and the base twist ``v_BASE Δt``).
 
 Joints listed in ``locked_joints`` (e.g. grippers) are removed with
 ``pinocchio.buildReducedModel`` and stay at their initial value; every
-remaining joint must have one degree of freedom.
+remaining joint must have one degree of freedom. Frames the URDF lacks (a
+sole frame below an ankle link) are added from ``extra_frames``.
 """
 
 from __future__ import annotations
@@ -261,8 +262,35 @@ class InitialPostureConfig:
         object.__setattr__(self, "joints_rad", joints)
 
 
-# Vertices as variable-length tuples (checked to be pairs below): the
-# fixed-length tuple branch of config._coerce swaps value and type.
+@dataclass(frozen=True)
+class ExtraFrameConfig:
+    """A frame the URDF lacks, fixed to an URDF frame (like an URDF ``<origin>``).
+
+    For a robot whose URDF has no link at the sole surface (e.g. the foot ends
+    at the ankle-roll link), a sole frame is an extra frame below the ankle;
+    ``frames.*`` may then name it. ``xyz_m`` (m) and ``rpy_rad`` (rad,
+    fixed-axis roll, pitch, yaw) place it in the ``parent`` frame.
+    """
+
+    parent: str
+    # Variable-length tuples checked to be triples: see Polygon below.
+    xyz_m: tuple[float, ...] = (0.0, 0.0, 0.0)
+    rpy_rad: tuple[float, ...] = (0.0, 0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        name = type(self).__name__
+        require(bool(self.parent), name, "parent", self.parent, "must not be empty")
+        for key in ("xyz_m", "rpy_rad"):
+            value = getattr(self, key)
+            require(len(value) == 3, name, key, value, "expected 3 numbers")
+
+    def placement(self) -> pin.SE3:
+        """Pose of this frame in its parent frame."""
+        return pin.SE3(pin.rpy.rpyToMatrix(*self.rpy_rad), np.array(self.xyz_m, dtype=float))
+
+
+# Vertices as variable-length tuples, checked to be pairs below (a vertex of
+# the wrong length is then named with the polygon's key).
 Polygon = tuple[tuple[float, ...], ...]
 
 
@@ -294,6 +322,8 @@ class RobotConfig:
     relative to the repository root; relative to the YAML file.
     ``joint_limits_rad`` may only tighten the URDF limits;
     ``joint_limit_margin_rad`` tightens all of them by the same amount.
+    ``extra_frames`` adds frames the URDF lacks (:class:`ExtraFrameConfig`),
+    in order, so one may hang on an earlier one.
     """
 
     name: str
@@ -301,6 +331,7 @@ class RobotConfig:
     frames: FramesConfig
     sole_polygons_m: SolePolygonsConfig
     locked_joints: tuple[str, ...] = ()
+    extra_frames: Mapping[str, ExtraFrameConfig] = field(default_factory=dict)
     constraints: ConstraintsConfig = ConstraintsConfig()
     joint_weights: JointWeightsConfig = JointWeightsConfig()
     joint_limits_rad: Mapping[str, tuple[float, float]] = field(default_factory=dict)
@@ -334,6 +365,22 @@ class RobotConfig:
             require(pair[0] < pair[1], name, key, pair, "lower must be < upper")
             limits[str(joint)] = (float(pair[0]), float(pair[1]))
         object.__setattr__(self, "joint_limits_rad", MappingProxyType(limits))
+        require(
+            isinstance(self.extra_frames, Mapping),
+            name,
+            "extra_frames",
+            self.extra_frames,
+            "expected a mapping {frame name: {parent, xyz_m, rpy_rad}}",
+        )
+        extra: dict[str, ExtraFrameConfig] = {}
+        for frame, entry in self.extra_frames.items():
+            key = f"extra_frames.{frame}"
+            require(isinstance(frame, str) and bool(frame), name, key, frame, "expected a name")
+            if not isinstance(entry, ExtraFrameConfig):
+                require(isinstance(entry, Mapping), name, key, entry, "expected a mapping")
+                entry = config_from_mapping(ExtraFrameConfig, entry, name, prefix=f"{key}.")
+            extra[frame] = entry
+        object.__setattr__(self, "extra_frames", MappingProxyType(extra))
 
 
 # --------------------------------------------------------------------------- model
@@ -496,8 +543,9 @@ def load_robot(name_or_path: str | Path, share_dir: Path | None = None) -> Robot
 
     Raises:
         ConfigError: bad YAML, URDF missing or not loadable, unknown frame or
-            joint names, limits that widen the URDF's, a locked or unknown
-            joint in the references, an initial posture outside the limits.
+            joint names, an extra frame that exists already or hangs on none,
+            limits that widen the URDF's, a locked or unknown joint in the
+            references, an initial posture outside the limits.
 
     """
     yaml_path = resolve_robot_yaml(name_or_path)
@@ -525,6 +573,23 @@ def build_robot(config: RobotConfig, yaml_path: Path, share_dir: Path | None = N
 
     joint_names_full = [str(n) for n in list(full.names)[2:]]
     frame_names = [str(f.name) for f in full.frames]
+    for frame, extra in config.extra_frames.items():
+        key = f"extra_frames.{frame}"
+        if frame in frame_names:
+            raise ConfigError(source, key, frame, "the URDF already has a frame of that name")
+        if extra.parent not in frame_names:
+            raise ConfigError(
+                source,
+                f"{key}.parent",
+                extra.parent,
+                "no such frame in URDF" + _close(extra.parent, frame_names),
+            )
+        parent_id = full.getFrameId(extra.parent)
+        parent = full.frames[parent_id]
+        placement = parent.placement * extra.placement()
+        kind = pin.FrameType.OP_FRAME
+        full.addFrame(pin.Frame(frame, parent.parentJoint, parent_id, placement, kind))
+        frame_names.append(frame)
 
     def check_joint(key: str, name: str, allow_locked: bool = False) -> None:
         if name not in joint_names_full:

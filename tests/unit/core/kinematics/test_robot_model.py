@@ -121,6 +121,20 @@ def test_config_reads_without_urdf() -> None:
             [[0.1, 0.0], [0.0, 0.1], [0.1, 0.1]],
             "sole_polygons_m.left_foot",
         ),
+        (("extra_frames",), [1.0], "extra_frames"),
+        (("extra_frames", "s"), [0.0, 0.0, -0.1], "extra_frames.s"),
+        (("extra_frames", "s"), {"parent": "leg_left_7_link"}, "extra_frames.s.parent"),
+        (("extra_frames", "s"), {"parnet": "leg_left_6_link"}, "extra_frames.s.parnet"),
+        (
+            ("extra_frames", "s"),
+            {"parent": "leg_left_6_link", "xyz_m": [0.0, -0.1]},
+            "extra_frames.s.xyz_m",
+        ),
+        (
+            ("extra_frames", "left_sole_link"),
+            {"parent": "base_link"},
+            "extra_frames.left_sole_link",
+        ),
     ],
 )
 def test_bad_yaml_names_the_key(
@@ -133,13 +147,39 @@ def test_bad_yaml_names_the_key(
     data = talos_yaml
     node = data
     for part in path[:-1]:
-        node = node[part]
+        node = node.setdefault(part, {})
     node[path[-1]] = value
     yaml_path = write_robot_yaml(data)
     with pytest.raises(ConfigError) as info:
         load_robot(yaml_path)
     assert info.value.key == key
     assert info.value.source == str(yaml_path)
+
+
+def test_extra_frames_add_a_sole_frame_the_urdf_lacks(
+    talos: RobotModel, talos_yaml: dict[str, Any], write_robot_yaml: WriteYaml
+) -> None:
+    # Talos' left_sole_link is 0.107 m below leg_left_6_link: an extra frame there
+    # is the same frame, so the robot stands exactly as before.
+    data = talos_yaml
+    data["extra_frames"] = {
+        "my_sole": {"parent": "leg_left_6_link", "xyz_m": [0.0, 0.0, -0.107]},
+        "my_toe": {"parent": "my_sole", "xyz_m": [0.1, 0.0, 0.0], "rpy_rad": [0.0, 0.0, 0.5]},
+    }
+    data["frames"]["left_foot"] = "my_sole"
+    robot = load_robot(write_robot_yaml(data))
+    np.testing.assert_allclose(robot.q_initial, talos.q_initial, atol=1e-12)
+    pose = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, pose, robot.q_initial)
+    sole = pose.oMf[robot.frame_ids["left_foot"]]
+    ref = pose.oMf[robot.model.getFrameId("left_sole_link")]
+    np.testing.assert_allclose(sole.homogeneous, ref.homogeneous, atol=1e-12)
+    toe = pose.oMf[robot.model.getFrameId("my_toe")]
+    expected = ref * pin.SE3(pin.rpy.rpyToMatrix(0.0, 0.0, 0.5), np.array([0.1, 0.0, 0.0]))
+    np.testing.assert_allclose(toe.homogeneous, expected.homogeneous, atol=1e-12)
+    assert robot.model.frames[robot.frame_ids["left_foot"]].parentJoint == (
+        robot.model.getJointId("leg_left_6_joint")
+    )
 
 
 def test_urdf_that_does_not_load_is_a_config_error(
