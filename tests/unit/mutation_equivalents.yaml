@@ -70,6 +70,16 @@ kinematics:
   reason: row selections are sorted and duplicate-free (RowsConfig rejects duplicates), so [0, 2, 2] never
     occurs; for [0, 1, 2] the index array picks the same values the slice does, and every use only reads
     them
+- mutant: tablis_teleop.core.kinematics.whole_body_ik.xǁIkTargetsǁvalidate__mutmut_18
+  mutation: p = np.asarray(positions, dtype=float) if positions else np.zeros((0, 3)) → p = np.asarray(positions,
+    ) if positions else np.zeros((0, 3))
+  reason: 'positions are numeric arrays (Vec; IkTargets.of and FrameTarget.of build float64): for integer
+    or float data the stacked array has the same shape and isfinite result with or without dtype=float,
+    and the values are only checked here, not used'
+- mutant: tablis_teleop.core.kinematics.zmp_reference.xǁZmpReferenceGeneratorǁreset__mutmut_6
+  mutation: self._filter.reset(np.zeros(3)) → self._filter.reset(None)
+  reason: 'ButterworthLowPass.reset(None) starts the next output from zeros_like(x), and the filtered
+    acceleration is always (3,): the same steady state as reset(np.zeros(3))'
 operator:
 - mutant: tablis_teleop.core.operator.replay.x__recording__mutmut_70
   mutation: poses = np.asarray([rows[i] for i in kept], dtype=np.float64).reshape(-1, len(TRACKERS), 7)

@@ -18,6 +18,7 @@ from tablis_teleop.core.errors import InputRejected
 from tablis_teleop.core.kinematics.pipeline import IkSmootherPipeline
 from tablis_teleop.core.kinematics.robot_model import RobotModel
 from tablis_teleop.core.kinematics.whole_body_ik import IkConfig, IkTargets, WholeBodyIK
+from tablis_teleop.core.kinematics.zmp_reference import ButterworthLowPass, LowPassConfig
 
 DT = 0.002
 
@@ -99,3 +100,11 @@ def test_valid_targets_are_checked_in_one_batch_and_walked_only_on_failure(
     with pytest.raises(InputRejected) as err:
         bad.validate()
     assert err.value.field == "left_hand.orientation" and walks == [1]
+
+
+@pytest.mark.parametrize("dt", [0.0, -0.002, math.nan])
+def test_the_acceleration_filter_rejects_a_bad_period_saying_what_it_got(dt: float) -> None:
+    """ButterworthLowPass.step: a non-positive or NaN dt is a ValueError that names dt and its value."""
+    with pytest.raises(ValueError, match=r"dt must be > 0, got") as err:
+        ButterworthLowPass(LowPassConfig(5.0, 2)).step(np.zeros(3), dt)
+    assert str(dt) in str(err.value)

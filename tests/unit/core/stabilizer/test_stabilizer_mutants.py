@@ -24,7 +24,7 @@ from tablis_teleop.core.stabilizer.command_guard import CommandGuard, CommandGua
 from tablis_teleop.core.stabilizer.compliance import damping_step, distribute_zmp, inset_polygon
 from tablis_teleop.core.stabilizer.stabilizer import Stabilizer, StabilizerConfig
 from tablis_teleop.core.stabilizer.types import StabilizerMode, SupportState
-from tablis_teleop.core.stabilizer.wrench import wrench_from_point_forces
+from tablis_teleop.core.stabilizer.wrench import wrench_from_point_forces, zmp_from_wrenches
 from tablis_teleop.core.types import LimbWrench, StageStamp
 
 MS = 1_000_000
@@ -330,3 +330,44 @@ def test_an_ik_without_com_rows_reports_no_com_residual(robot):
     assert np.any(out.positions_rad != cmd.q[7:])  # the IK ran
     assert out.state.ik_com_residual_m == 0.0
     assert out.state.ik_feet_residual_m < 1e-3
+
+
+def test_a_single_point_force_gives_its_own_wrench():
+    """One contact point: its force, and the moment of its lever arm about the origin."""
+    force, torque = wrench_from_point_forces([[0.1, 0.0, 0.0]], [[0.0, 0.0, 10.0]], [0, 0, 0])
+    np.testing.assert_array_equal(force, [0.0, 0.0, 10.0])
+    np.testing.assert_allclose(torque, [0.0, -1.0, 0.0], atol=1e-15)
+
+
+def test_no_point_forces_give_a_zero_force_and_a_zero_3d_moment():
+    """No contact points: the zero wrench, with the same (3,) shapes as any other."""
+    force, torque = wrench_from_point_forces(np.zeros((0, 3)), np.zeros((0, 3)), [0, 0, 0])
+    assert force.shape == torque.shape == (3,)
+    assert not force.any() and not torque.any()
+
+
+def test_the_zmp_is_computed_in_float64_from_extended_precision_origins():
+    """Sole origins in extended precision give the float64 ZMP of the float64 origins."""
+    origins = np.array([[0.0, -0.1, 0.0], [0.0, 0.1, 0.0]])
+    forces = np.array([[0.0, 0.0, 400.0], [0.0, 0.0, 500.0]])
+    torques = np.array([[1.0, -2.0, 0.0], [0.5, 3.0, 0.0]])
+    expected, valid = zmp_from_wrenches(origins, forces, torques)
+    zmp, valid_ld = zmp_from_wrenches(origins.astype(np.longdouble), forces, torques)
+    assert valid and valid_ld and zmp.dtype == np.float64
+    np.testing.assert_array_equal(zmp, expected)
+
+
+@pytest.mark.parametrize("field", ["q", "v"])
+def test_a_command_in_extended_precision_is_stepped_like_its_float64_values(robot, field):
+    """A command's q or v in extended precision is read as float64 (pinocchio takes no other).
+
+    The first cycle's positions and velocities equal those of the float64 command.
+    """
+    cmd = command(robot)
+    s = sensors(robot, cmd.q, cmd.zmp_ref_m[:2], 0)
+    expected = Stabilizer(robot).step(s, cmd, DT)
+    value = np.asarray(getattr(cmd, field)).astype(np.longdouble)
+    out = Stabilizer(robot).step(s, dataclasses.replace(cmd, **{field: value}), DT)
+    assert out.velocities_radps.dtype == np.float64
+    np.testing.assert_array_equal(out.positions_rad, expected.positions_rad)
+    np.testing.assert_array_equal(out.velocities_radps, expected.velocities_radps)
