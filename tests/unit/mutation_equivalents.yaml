@@ -80,6 +80,35 @@ kinematics:
   mutation: self._filter.reset(np.zeros(3)) → self._filter.reset(None)
   reason: 'ButterworthLowPass.reset(None) starts the next output from zeros_like(x), and the filtered
     acceleration is always (3,): the same steady state as reset(np.zeros(3))'
+- mutant: tablis_teleop.core.kinematics.robot_model.x_example_robot_data_share_dir__mutmut_4
+  mutation: dist = importlib.metadata.distribution("example-robot-data") → dist = importlib.metadata.distribution("EXAMPLE-ROBOT-DATA")
+  reason: 'importlib.metadata matches distribution names case-insensitively (normalised, Python 3.11):
+    both spellings find the same example-robot-data dist-info'
+- mutant: tablis_teleop.core.kinematics.whole_body_ik.x__selection__mutmut_3
+  mutation: return slice(0, 3) if indices.tolist() == [0, 1, 2] else indices → return slice(None, 3) if
+    indices.tolist() == [0, 1, 2] else indices
+  reason: slice(None, 3) and slice(0, 3) are the same slice
+- mutant: tablis_teleop.core.kinematics.whole_body_ik.x__selection__mutmut_4
+  mutation: return slice(0, 3) if indices.tolist() == [0, 1, 2] else indices → return slice(0, None) if
+    indices.tolist() == [0, 1, 2] else indices
+  reason: the branch runs only for the full (0, 1, 2) selection, and every array it indexes has exactly
+    3 rows (the COM target's shape is checked before), so slice(0, None) selects the same rows
+- mutant: tablis_teleop.core.kinematics.whole_body_ik.x_targets_from_posture__mutmut_21
+  mutation: 'com = np.array(pin.centerOfMass(model, data, q, False))  # runs forward kinematics → com
+    = np.array(pin.centerOfMass(model, data, q, True))  # runs forward kinematics'
+  reason: computing the subtree COMs too leaves com[0], oMi and oMf bit-identical (Pinocchio 4.1 divides
+    the subtree sums only after adding them to the parent; 50 random configurations checked), nothing
+    reads data.com[i >= 1], and later users of the shared Data recompute the COM
+- mutant: tablis_teleop.core.kinematics.whole_body_ik.xǁWholeBodyIKǁ_evaluate__mutmut_24
+  mutation: 'for block, target in zip(self._blocks, self._frame_targets, strict=True): → for block, target
+    in zip(self._blocks, self._frame_targets, strict=False):'
+  reason: _frame_targets is created as [None] * len(blocks) and only assigned by index, so the zipped
+    sequences always have equal length and strict never triggers
+- mutant: tablis_teleop.core.kinematics.whole_body_ik.xǁWholeBodyIKǁ_residuals__mutmut_9
+  mutation: 'for (name, is_rot, _), norm in zip(self._segments, norms.tolist(), strict=True): → for (name,
+    is_rot, _), norm in zip(self._segments, norms.tolist(), ):'
+  reason: norms has one entry per segment by construction (empty when there are none), so the zipped sequences
+    always have equal length and strict never triggers
 operator:
 - mutant: tablis_teleop.core.operator.replay.x__recording__mutmut_70
   mutation: poses = np.asarray([rows[i] for i in kept], dtype=np.float64).reshape(-1, len(TRACKERS), 7)

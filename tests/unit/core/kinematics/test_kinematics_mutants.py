@@ -10,17 +10,38 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
 
-from tablis_teleop.core.errors import InputRejected
+from tablis_teleop.core.errors import ConfigError, InputRejected
 from tablis_teleop.core.kinematics.pipeline import IkSmootherPipeline
-from tablis_teleop.core.kinematics.robot_model import RobotModel
-from tablis_teleop.core.kinematics.whole_body_ik import IkConfig, IkTargets, WholeBodyIK
+from tablis_teleop.core.kinematics.robot_model import (
+    RobotModel,
+    load_robot,
+    load_robot_config,
+    replace_config,
+)
+from tablis_teleop.core.kinematics.smoother import SmootherConfig, SplineSmoother
+from tablis_teleop.core.kinematics.whole_body_ik import (
+    FrameTarget,
+    IkConfig,
+    IkTargets,
+    WholeBodyIK,
+    ik_targets_from_whole_body_targets,
+    quaternion_xyzw_from_rotation,
+)
 from tablis_teleop.core.kinematics.zmp_reference import ButterworthLowPass, LowPassConfig
+from tablis_teleop.core.types import Pose, WholeBodyTargets
 
 DT = 0.002
+#: The one ``<limit>`` element of head_1_joint in Talos' URDF (example-robot-data 6.0.0).
+HEAD_1_LIMIT = '<limit effort="8.0" lower="-0.261799387799" upper="0.785398163397" velocity="1.0"/>'
+
+WriteYaml = Callable[[dict[str, Any]], Path]  # the write_robot_yaml fixture
 
 
 def _com_moved(ik: WholeBodyIK, q: np.ndarray) -> IkTargets:
@@ -28,6 +49,18 @@ def _com_moved(ik: WholeBodyIK, q: np.ndarray) -> IkTargets:
     at_q = ik.targets_at(q)
     com_m = at_q.com_position_m + np.array([0.01, 0.0, -0.01])
     return dataclasses.replace(at_q, com_position_m=com_m)
+
+
+def _talos_with_head_1_limit(
+    talos: RobotModel, talos_yaml: dict[str, Any], tmp_path: Path, limit: str
+) -> dict[str, Any]:
+    """Talos' YAML pointing at a copy of its URDF whose head_1_joint ``<limit>`` is ``limit``."""
+    text = talos.urdf_path.read_text()
+    assert text.count(HEAD_1_LIMIT) == 1
+    urdf = tmp_path / "talos_edited.urdf"
+    urdf.write_text(text.replace(HEAD_1_LIMIT, limit))
+    talos_yaml["urdf"] = str(urdf)
+    return talos_yaml
 
 
 # ------------------------------------------------------------------ pipeline
@@ -108,3 +141,166 @@ def test_the_acceleration_filter_rejects_a_bad_period_saying_what_it_got(dt: flo
     with pytest.raises(ValueError, match=r"dt must be > 0, got") as err:
         ButterworthLowPass(LowPassConfig(5.0, 2)).step(np.zeros(3), dt)
     assert str(dt) in str(err.value)
+
+
+# ------------------------------------------------------------------ robot loading
+def test_a_yaml_that_is_not_a_mapping_is_reported_as_a_file_error(tmp_path: Path) -> None:
+    """A top-level list is a whole-file problem: key ``<file>``, the data, and why."""
+    path = tmp_path / "robot.yaml"
+    path.write_text("- talos\n- romeo\n")
+    with pytest.raises(ConfigError) as info:
+        load_robot_config(path)
+    error = info.value
+    assert (error.source, error.key, error.value) == (str(path), "<file>", ["talos", "romeo"])
+    assert error.reason == "expected a mapping at the top level"
+
+
+def test_an_extra_frame_on_an_unknown_parent_says_the_urdf_lacks_it(
+    talos_yaml: dict[str, Any], write_robot_yaml: WriteYaml
+) -> None:
+    """extra_frames.<f>.parent names an URDF frame; the error says so and suggests close names."""
+    talos_yaml["extra_frames"] = {"s": {"parent": "leg_left_7_link"}}
+    with pytest.raises(ConfigError) as info:
+        load_robot(write_robot_yaml(talos_yaml))
+    assert info.value.key == "extra_frames.s.parent"
+    assert info.value.reason.startswith("no such frame in URDF (close matches: [")
+
+
+def test_a_urdf_joint_without_position_limits_is_an_urdf_error(
+    talos: RobotModel, talos_yaml: dict[str, Any], tmp_path: Path, write_robot_yaml: WriteYaml
+) -> None:
+    """A revolute ``<limit>`` without lower/upper (URDF: [0, 0]) is reported as key ``urdf``."""
+    data = _talos_with_head_1_limit(talos, talos_yaml, tmp_path, '<limit effort="8" velocity="1"/>')
+    with pytest.raises(ConfigError) as info:
+        load_robot(write_robot_yaml(data))
+    error = info.value
+    assert (error.key, error.value) == ("urdf", data["urdf"])
+    assert error.reason == "joint head_1_joint has no finite position limits"
+
+
+def test_a_joint_without_urdf_velocity_limit_asks_for_its_v_avg_entry(
+    talos: RobotModel, talos_yaml: dict[str, Any], tmp_path: Path, write_robot_yaml: WriteYaml
+) -> None:
+    """No URDF velocity: the error names v_avg.joints_radps.<joint>, and an entry there fixes it."""
+    limit = '<limit effort="8" lower="-0.26" upper="0.78" velocity="0"/>'
+    data = _talos_with_head_1_limit(talos, talos_yaml, tmp_path, limit)
+    with pytest.raises(ConfigError) as info:
+        load_robot(write_robot_yaml(data))
+    error = info.value
+    assert (error.key, error.value) == ("v_avg.joints_radps.head_1_joint", None)
+    assert "the URDF gives no velocity limit" in error.reason
+    data["v_avg"]["joints_radps"] = {"head_1_joint": 0.7}
+    robot = load_robot(write_robot_yaml(data))
+    assert robot.v_avg_tangent[6 + robot.joint_index("head_1_joint")] == 0.7
+
+
+def test_v_avg_entries_override_the_urdf_speed_of_exactly_their_joint(talos: RobotModel) -> None:
+    """v_avg.joints_radps.<j> sets v_avg_tangent[6 + i] (tangent index); others keep theirs."""
+    speeds = {"torso_2_joint": 0.25, "head_2_joint": 0.5}  # a middle joint and the last one
+    v_avg = dataclasses.replace(talos.config.v_avg, joints_radps=speeds)
+    robot = replace_config(talos, v_avg=v_avg)
+    expected = np.array(talos.v_avg_tangent)
+    for name, speed in speeds.items():
+        expected[6 + talos.joint_index(name)] = speed
+    np.testing.assert_array_equal(robot.v_avg_tangent, expected)
+
+
+def test_a_replaced_config_keeps_naming_the_robots_yaml(talos: RobotModel) -> None:
+    """replace_config rebuilds from the same YAML path: ``source`` and its errors name that file."""
+    robot = replace_config(talos, joint_limit_margin_rad=0.03)
+    assert robot.source == talos.source
+    with pytest.raises(ConfigError) as info:
+        replace_config(talos, joint_limit_margin_rad=5.0)
+    assert (info.value.source, info.value.key) == (talos.source, "joint_limit_margin_rad")
+
+
+# ------------------------------------------------------------------ smoother
+def test_an_unknown_duration_rule_names_the_smoother_config() -> None:
+    """SmootherConfig errors name the class as their source, like every config dataclass."""
+    with pytest.raises(ConfigError) as info:
+        SmootherConfig(duration_rule="mpc")
+    error = info.value
+    assert (error.source, error.key, error.value) == ("SmootherConfig", "duration_rule", "mpc")
+    assert error.reason == "one of ('thesis', 'peak_limited')"
+
+
+def test_a_reset_velocity_of_the_wrong_size_says_how_many_entries() -> None:
+    """SplineSmoother.reset: a ``qd`` of the wrong length is a ValueError giving the right size."""
+    smoother = SplineSmoother(np.ones(2))
+    with pytest.raises(ValueError, match=r"^qd must have 2 entries$"):
+        smoother.reset(np.zeros(2), np.zeros(3))
+
+
+# ------------------------------------------------------------------ target construction
+def test_a_non_unit_quaternion_target_is_rejected_with_its_norm() -> None:
+    """FrameTarget.of names the orientation field and the norm that is not 1."""
+    with pytest.raises(InputRejected) as info:
+        FrameTarget.of([0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 2.0], "left_hand")
+    assert info.value.field == "left_hand.orientation"
+    assert info.value.reason == "quaternion norm 2.000000 is not 1"
+
+
+def test_an_orientation_of_the_wrong_shape_says_which_shapes_are_accepted() -> None:
+    """FrameTarget.of takes a (3, 3) matrix or a (4,) quaternion; anything else says so."""
+    with pytest.raises(InputRejected) as info:
+        FrameTarget.of(None, [0.0, 0.0, 1.0], "head")
+    assert info.value.field == "head.orientation"
+    assert info.value.reason == "expected a (3, 3) rotation or a (4,) quaternion xyzw"
+
+
+def test_every_message_pose_maps_to_its_own_ik_target(talos: RobotModel) -> None:
+    """ik_targets_from_whole_body_targets: each message pose becomes the IK target of that frame."""
+    t = WholeBodyIK(talos).targets_at(talos.q_initial)
+
+    def pose(target: FrameTarget, position: np.ndarray | None = None) -> Pose:
+        p = target.position_m if position is None else position
+        return Pose.of(p, quaternion_xyzw_from_rotation(target.rotation))
+
+    feet_and_hands = ("left_foot", "right_foot", "left_hand", "right_hand")
+    message = WholeBodyTargets(
+        stamp_ns=0,
+        seq=0,
+        com=pose(t.base, t.com_position_m),
+        head=pose(t.head),
+        **{key: pose(t.frame(key)) for key in feet_and_hands},
+    )
+    targets = ik_targets_from_whole_body_targets(message)
+    np.testing.assert_allclose(targets.com_position_m, t.com_position_m, atol=1e-12)
+    for key in feet_and_hands:
+        got, want = targets.frame(key), t.frame(key)
+        assert got is not None and want is not None, key
+        np.testing.assert_allclose(got.position_m, want.position_m, atol=1e-12, err_msg=key)
+        np.testing.assert_allclose(got.rotation, want.rotation, atol=1e-12, err_msg=key)
+    for key in ("head", "base"):
+        got = targets.frame(key)
+        assert got is not None and got.position_m is None, key
+        np.testing.assert_allclose(got.rotation, t.frame(key).rotation, atol=1e-12, err_msg=key)
+
+
+# ------------------------------------------------------------------ solver limits
+def test_a_start_outside_the_limits_is_clipped_even_without_iterations(talos: RobotModel) -> None:
+    """IkResult.q has joints within limits: solve clips the given ``q`` before the first step."""
+    ik = WholeBodyIK(talos)
+    targets = ik.targets_at(talos.q_initial)
+    q = np.array(talos.q_initial)
+    head, knee = talos.joint_index("head_1_joint"), talos.joint_index("leg_left_4_joint")
+    q[7 + head] = talos.joint_upper_rad[head] + 0.3
+    q[7 + knee] = talos.joint_lower_rad[knee] - 0.3
+    result = ik.solve(q, targets, iterations=0)
+    assert result.q[7 + head] == talos.joint_upper_rad[head]
+    assert result.q[7 + knee] == talos.joint_lower_rad[knee]
+
+
+@pytest.mark.parametrize(
+    ("config", "iterations"),
+    [(IkConfig(), 0), (IkConfig(stop_when_converged=True), 3)],
+    ids=["no iterations", "converged before the first step"],
+)
+def test_a_solve_without_a_step_reports_no_joint_at_a_limit(
+    talos: RobotModel, config: IkConfig, iterations: int
+) -> None:
+    """IkResult.joints_at_limit counts joints fixed in the last step: the int 0 without a step."""
+    ik = WholeBodyIK(talos, config)
+    result = ik.solve(talos.q_initial, ik.targets_at(talos.q_initial), iterations=iterations)
+    assert result.iterations == 0
+    assert result.joints_at_limit == 0 and isinstance(result.joints_at_limit, int)
