@@ -7,6 +7,10 @@ directory (``build/sim_cache`` by default; PyBullet cannot resolve
 
 * every ``<mesh filename>`` becomes an absolute path (``package://P/...``
   under the robot's package dir, relative names under the URDF's directory);
+* every ``extra_frames`` entry of the robot YAML becomes a massless link on
+  a fixed joint at its offset from its parent link, so a sole (or any
+  sensor) frame the URDF lacks is a link PyBullet can report poses and
+  contacts of; a robot without extra frames keeps its URDF's link set;
 * links without ``<inertial>`` get an explicit zero mass, as Pinocchio
   assumes (PyBullet would otherwise give them 1 kg);
 * with ``sole_collision="box"`` (default) the feet collide through one box
@@ -23,6 +27,16 @@ error, the damping gives ``damping_ratio`` for the joint's free-swing
 inertia ``1 / (M⁻¹)_ii`` (fixed base, initial posture), and a joint whose
 ``ω = sqrt(Kp / I)`` would make the explicit 1 kHz servo loop too stiff
 (``ω Δt > max_omega_dt``) is softened.
+
+:func:`cap_coupled_damping` then checks the joints together: the per-joint
+rule sees each joint with the base fixed, but in the sim the pelvis floats,
+and a light pelvis between damped hips and waist is a mode of its own. Its
+explicit-damping bound is ``λ_max(Λ K_d) Δt < 2`` with ``Λ`` the joint block
+of the floating-base ``M⁻¹`` (:func:`floating_base_mobility`); on the G1
+(3.8 kg pelvis, Talos' is 13.5 kg) the per-joint gains give 5.2 on the
+waist-pitch/hip-pitch mode, which chattered at the 2 ms period and toppled
+the robot in 4.3 s. The feet's contacts only remove mobility, so the bound
+computed without them is on the safe side.
 """
 
 from __future__ import annotations
@@ -57,6 +71,12 @@ class PdGainsConfig:
     damping_ratio: float = param(1.0, "damping ratio at the free-swing inertia", lo=0.05, hi=5.0)
     max_omega_dt: float = param(
         0.8, "cap of sqrt(Kp/I) * physics dt (explicit PD)", lo=0.05, hi=1.5
+    )
+    max_coupled_damping_dt: float = param(
+        1.5,
+        "cap of lambda_max(M^-1 Kd) * physics dt over all joints, floating base (stable < 2)",
+        lo=0.1,
+        hi=1.95,
     )
 
     def __post_init__(self) -> None:
@@ -103,14 +123,49 @@ def _rigid_group(root: ET.Element, link: str) -> set[str]:
     return group
 
 
+def _add_extra_frame_links(root: ET.Element, robot: RobotModel) -> None:
+    """Append one link + fixed joint per ``extra_frames`` entry (YAML order).
+
+    The parent must be an URDF link or an extra frame listed before it: a
+    Pinocchio joint frame has no URDF element to hang a link on.
+    """
+    links = {link.get("name") for link in root.findall("link")}
+    joints = {joint.get("name") for joint in root.findall("joint")}
+    for frame, extra in robot.config.extra_frames.items():
+        key = f"extra_frames.{frame}"
+        if extra.parent not in links:
+            raise ConfigError(
+                robot.source,
+                f"{key}.parent",
+                extra.parent,
+                "the sim hangs extra frames on URDF links (or earlier extra frames) only",
+            )
+        joint_name = f"{frame}_extra_frame_joint"
+        if joint_name in joints:
+            raise ConfigError(robot.source, key, frame, f"URDF already has a joint {joint_name}")
+        ET.SubElement(root, "link", name=frame)  # massless: inertial added below
+        joint = ET.SubElement(root, "joint", name=joint_name, type="fixed")
+        ET.SubElement(joint, "parent", link=extra.parent)
+        ET.SubElement(joint, "child", link=frame)
+        ET.SubElement(
+            joint,
+            "origin",
+            xyz=" ".join(f"{v:.9g}" for v in extra.xyz_m),
+            rpy=" ".join(f"{v:.9g}" for v in extra.rpy_rad),
+        )
+        links.add(frame)
+        joints.add(joint_name)
+
+
 def patched_urdf_text(
     robot: RobotModel, sole_collision: str = "box", sole_box_thickness_m: float = 0.02
 ) -> str:
     """The URDF text PyBullet loads (see module docstring).
 
     Raises:
-        ConfigError: unknown ``sole_collision``, a sole frame that is not an
-            URDF link, or a ``package://`` path without a package directory.
+        ConfigError: unknown ``sole_collision``, a sole frame that is neither
+            an URDF link nor an extra frame, an extra frame whose parent is no
+            link, or a ``package://`` path without a package directory.
 
     """
     source = robot.source
@@ -123,6 +178,7 @@ def patched_urdf_text(
         name = mesh.get("filename")
         if name:
             mesh.set("filename", _mesh_path(name, urdf_dir, robot.package_dir, source))
+    _add_extra_frame_links(root, robot)
     links = {link.get("name"): link for link in root.findall("link")}
     for link in links.values():
         if link.find("inertial") is None:
@@ -137,7 +193,7 @@ def patched_urdf_text(
                     source,
                     f"frames.{foot}",
                     frame,
-                    "sole_collision=box needs the sole frame to be an URDF link",
+                    "sole_collision=box needs the sole frame to be an URDF link or extra frame",
                 )
             for name in _rigid_group(root, frame):
                 for collision in links[name].findall("collision"):
@@ -197,3 +253,42 @@ def pd_gains(
     # Explicit damping is stable while kd dt / I < 2; keep a factor 2 from it.
     kd = np.minimum(kd, inertia / dt_s)
     return kp, kd
+
+
+def floating_base_mobility(robot: RobotModel) -> np.ndarray:
+    """Joint block of the floating-base ``M⁻¹`` (1/(kg m²)) at the initial posture, IK joints."""
+    data = robot.model.createData()
+    mass = pin.crba(robot.model, data, np.asarray(robot.q_initial))
+    mass = 0.5 * (mass + mass.T)
+    return np.linalg.inv(mass)[6:, 6:]
+
+
+def coupled_damping_dt(kd_nms: np.ndarray, mobility: np.ndarray, dt_s: float) -> float:
+    """``λ_max(Λ K_d) Δt``: explicit joint damping is stable while this is below 2."""
+    root = np.sqrt(np.asarray(kd_nms, dtype=float))
+    return float(np.linalg.eigvalsh(root[:, None] * mobility * root[None, :])[-1] * dt_s)
+
+
+def cap_coupled_damping(
+    kd_nms: np.ndarray, mobility: np.ndarray, dt_s: float, config: PdGainsConfig
+) -> np.ndarray:
+    """Damping (N m s/rad) with ``λ_max(Λ K_d) Δt <= max_coupled_damping_dt`` (module docstring).
+
+    ``kd_nms`` covers the joints of ``mobility`` (n x n). Gains that already
+    satisfy the cap come back unchanged. Otherwise the fastest mode is
+    softened where it lives: each joint's damping shrinks by the mode's excess
+    to the power of its share of the mode, so joints outside it (the arms,
+    when the pelvis chatters) keep theirs; a uniform scaling finishes the job
+    should that not converge.
+    """
+    kd = np.array(kd_nms, dtype=float)
+    cap = config.max_coupled_damping_dt
+    for _ in range(500):
+        root = np.sqrt(kd)
+        values, vectors = np.linalg.eigh(root[:, None] * mobility * root[None, :])
+        excess = values[-1] * dt_s / cap
+        if excess <= 1.0:
+            return kd
+        share = vectors[:, -1] ** 2
+        kd *= excess ** -(share / share.max())
+    return kd / max(1.0, coupled_damping_dt(kd, mobility, dt_s) / cap)

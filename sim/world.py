@@ -7,7 +7,8 @@ and models the robot's own hardware:
   grippers) is a PD position servo computed each physics step,
   ``τ = Kp (q_ref − q) + Kd (q̇_ref − q̇)``, clipped to the URDF effort limit,
   applied as a joint torque (Bullet's velocity motors are switched off).
-  Gains from :func:`sim.robot.pd_gains`. The reference is held between
+  Gains from :func:`sim.robot.pd_gains`, damping capped jointly by
+  :func:`sim.robot.cap_coupled_damping`. The reference is held between
   commands (zero-order hold).
 * **6-axis force/torque sensors** at both soles and both wrists (the frames
   of the robot YAML). Each reports the contact wrench the environment
@@ -48,7 +49,14 @@ import pinocchio as pin
 import pybullet
 from pybullet_utils.bullet_client import BulletClient
 
-from sim.robot import PdGainsConfig, free_swing_inertia, pd_gains, prepare_urdf
+from sim.robot import (
+    PdGainsConfig,
+    cap_coupled_damping,
+    floating_base_mobility,
+    free_swing_inertia,
+    pd_gains,
+    prepare_urdf,
+)
 from sim.scene import SceneConfig, SceneObject, load_scene, parse_overrides
 from tablis_teleop.core.balance.support_region import ConvexPolygon
 from tablis_teleop.core.config import param
@@ -269,6 +277,11 @@ class HumanoidWorld:
             mass, _, local_inertia, local_pos = pb.getDynamicsInfo(self.robot_id, j)[:4]
             inertia[k] = max(local_inertia) + mass * float(np.dot(local_pos, local_pos))
         self.kp, self.kd = pd_gains(self._effort, inertia, self.dt_s, self.config.pd)
+        # The locked joints (grippers) sit outside the floating-base mode check.
+        n = robot.n_joints
+        self.kd[:n] = cap_coupled_damping(
+            self.kd[:n], floating_base_mobility(robot), self.dt_s, self.config.pd
+        )
         # Bullet's default velocity motors would fight the servo torques.
         pb.setJointMotorControlArray(
             self.robot_id, self._joints, pybullet.VELOCITY_CONTROL, forces=[0.0] * len(self._joints)

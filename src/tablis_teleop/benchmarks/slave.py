@@ -17,7 +17,9 @@ core code the nodes call) unless ``--graph-s`` asks for the node graph too:
 6. with ``--graph-s S``: ``teleop run --graph slave_sim --duration S`` (lockstep,
    one process per node) and its real-time factor from the sim's summary.
 
-Run: ``teleop bench slave [--quick] [--graph-s 5]``.
+Run: ``teleop bench slave [--quick] [--robot NAME] [--graph-s 5]``; ``--robot``
+picks ``config/robots/NAME.yaml`` (default talos) for every part. The motions'
+amplitudes (sway ±0.08 m, step 0.10 m) are sized for Talos.
 """
 
 from __future__ import annotations
@@ -43,8 +45,8 @@ ON = StabilizerConfig()
 OFF = StabilizerConfig(enabled=False)
 
 
-def _sim_alone(seconds: float) -> float:
-    world = HumanoidWorld(WorldConfig())
+def _sim_alone(seconds: float, world_config: WorldConfig) -> float:
+    world = HumanoidWorld(world_config)
     start = time.perf_counter()
     cycles = round(seconds / 0.002)
     for _ in range(cycles):
@@ -55,10 +57,11 @@ def _sim_alone(seconds: float) -> float:
     return seconds / wall
 
 
-def _graph_rtf(seconds: float) -> str:
+def _graph_rtf(seconds: float, robot: str) -> str:
     teleop = REPO / "bringup_scripts" / "teleop"
     result = subprocess.run(
-        [str(teleop), "run", "--graph", "slave_sim", "--duration", f"{seconds:g}"],
+        [str(teleop), "run", "--graph", "slave_sim", "--robot", robot,
+         "--duration", f"{seconds:g}"],
         capture_output=True, text=True, timeout=600, stdin=subprocess.DEVNULL,
     )  # fmt: skip
     match = re.search(r"summary: (sim .*)", result.stdout + result.stderr)
@@ -72,13 +75,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--stand-s", type=float, default=None, help="stand duration (s)")
     parser.add_argument("--push-resolution", type=float, default=None, help="N s")
     parser.add_argument("--graph-s", type=float, default=0.0, help="also run the node graph")
+    parser.add_argument("--robot", default="talos", help="config/robots/NAME.yaml (default talos)")
     args = parser.parse_args(list(argv) if argv is not None else None)
     stand_s = args.stand_s if args.stand_s is not None else (10.0 if args.quick else 60.0)
     resolution = args.push_resolution or (4.0 if args.quick else 1.0)
 
     print("== speed (one process, lockstep, no DDS)")
-    print(f"  sim alone (1 kHz physics + sensors every 2 ms): RTF {_sim_alone(5.0):.2f}")
-    loop = SlaveLoop()
+    world_config = WorldConfig(robot=args.robot)
+    print(f"  sim alone (1 kHz physics + sensors every 2 ms): RTF "
+          f"{_sim_alone(5.0, world_config):.2f}")  # fmt: skip
+    loop = SlaveLoop(world_config)
     gc.collect()
     gc.freeze()  # a control loop keeps its heap still; collections would dominate p99
     gc.disable()
@@ -135,7 +141,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     if args.graph_s > 0:
         print(f"== node graph slave_sim, lockstep, {args.graph_s:g} s of sim time")
-        print(f"  {_graph_rtf(args.graph_s)}")
+        print(f"  {_graph_rtf(args.graph_s, args.robot)}")
     sys.stdout.flush()
     return 0
 
