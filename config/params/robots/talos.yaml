@@ -1,13 +1,9 @@
-# Robot parameter layer for Talos (./bringup_scripts/teleop run --robot talos).
-# Sole rectangle from config/robots/talos.yaml (sole_polygons_m): x ±0.105 m,
-# y ±0.065 m in the sole frame; BalanceConfig's defaults are JAXON's.
+# Tuned parameters for Talos (./bringup_scripts/teleop run --robot talos), on top of
+# what the orchestrator derives from config/robots/talos.yaml (the robot's name for
+# every node, the balance assist's sole rectangle from its sole polygon).
 balance_assist:
   ros__parameters:
     balance:
-      sole_x_min_m: -0.105
-      sole_x_max_m: 0.105
-      sole_y_min_m: -0.065
-      sole_y_max_m: 0.065
       # Outer safe-region inset 0.04 m instead of JAXON's 0.01 m [impl]: on the
       # Fig 3.11-3.13 sweep the extended DCM / CCM bounds let the COM sway so far
       # out that braking needs the ZMP within 1 cm of the outer sole edge; the

@@ -5,7 +5,9 @@ Layers, lowest first (a later layer overrides an earlier one key by key):
 1. the node's code defaults (its config dataclass, module attribute ``CONFIG``);
 2. the graph node's ``params_files`` (``config/params/*.yaml``), in order;
 3. the graph node's inline ``params``;
-4. the robot: ``config/params/robots/<robot>.yaml``;
+4. the robot: what its description ``config/robots/<robot>.yaml`` gives the node
+   (:func:`robot_values`), then its tuned values ``config/params/robots/<robot>.yaml``
+   if it has any;
 5. the scenario: ``config/scenarios/<scenario>.yaml``, its ``params`` section;
 6. the run: what the orchestrator derives from the run's options (the link's
    time mode, profile and seed: :func:`tablis_teleop.orchestrator.run.link_values`);
@@ -21,37 +23,71 @@ merged result is validated as a whole.
 
 from __future__ import annotations
 
+import dataclasses
 import importlib
+import typing
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import yaml
 
 from tablis_teleop.core.config import config_from_mapping
 from tablis_teleop.core.errors import ConfigError
+from tablis_teleop.core.kinematics.robot_model import load_robot_config
 from tablis_teleop.orchestrator.graph import CONFIG_DIR, Graph, NodeSpec, load_yaml
 
 ROBOT_LAYER_DIR = CONFIG_DIR / "params" / "robots"
+ROBOT_DESCRIPTION_DIR = CONFIG_DIR / "robots"
+_SOLE_KEYS = ("sole_x_min_m", "sole_x_max_m", "sole_y_min_m", "sole_y_max_m")
 
 
-def robot_layer_path(robot: str, source: str = "command line") -> Path:
-    """``config/params/robots/<robot>.yaml``; a ConfigError naming the robots there are.
+def robot_layer_path(robot: str, source: str = "command line") -> Path | None:
+    """The robot's tuned parameters ``config/params/robots/<robot>.yaml``, None if it has none.
 
-    A robot without a parameter layer is refused rather than run as the graph's
-    default robot: the nodes would drive Talos while the run says ``robot``.
+    A robot must have a description ``config/robots/<robot>.yaml`` (everything
+    the nodes take from it is derived: :func:`robot_values`); an unknown name
+    is a ConfigError listing the robots there are.
     """
+    if (
+        Path(robot).name != robot
+        or robot.startswith(".")
+        or not (ROBOT_DESCRIPTION_DIR / f"{robot}.yaml").is_file()
+    ):
+        described = ", ".join(sorted(p.stem for p in ROBOT_DESCRIPTION_DIR.glob("*.yaml")))
+        key = "--robot" if source == "command line" else "robot"
+        reason = f"no robot description {robot}.yaml in config/robots/ (robots: {described})"
+        raise ConfigError(source, key, robot, reason)
     path = ROBOT_LAYER_DIR / f"{robot}.yaml"
-    if path.is_file():
-        return path
-    drivable = ", ".join(sorted(p.stem for p in ROBOT_LAYER_DIR.glob("*.yaml")))
-    described = ", ".join(sorted(p.stem for p in (CONFIG_DIR / "robots").glob("*.yaml")))
-    reason = (
-        f"no parameter layer {path.name} in config/params/robots/: the node graphs drive "
-        f"{drivable} (the IK alone also loads the descriptions in config/robots/: {described})"
-    )
-    raise ConfigError(source, "--robot" if source == "command line" else "robot", robot, reason)
+    return path if path.is_file() else None
+
+
+def robot_values(robot: str, cls: type | None) -> dict[str, Any]:
+    """What a node's config takes from the robot's description (flat keys).
+
+    ``robot`` for every config with that field (the sim, the IK, the
+    stabilizer, the tracker, ...); the balance assist's sole rectangle
+    (``balance.sole_*``: the bounding box of the right sole's polygon, sole
+    frame), so a sole size is written only in ``config/robots/``.
+    """
+    if cls is None or not dataclasses.is_dataclass(cls):
+        return {}
+    fields = typing.get_type_hints(cls)
+    out: dict[str, Any] = {}
+    if "robot" in fields:
+        out["robot"] = robot
+    balance_type = fields.get("balance")
+    if isinstance(balance_type, type) and dataclasses.is_dataclass(balance_type):
+        names = {f.name for f in dataclasses.fields(balance_type)}
+        if set(_SOLE_KEYS) <= names:
+            description = load_robot_config(ROBOT_DESCRIPTION_DIR / f"{robot}.yaml")
+            sole = np.asarray(description.sole_polygons_m.right_foot, dtype=float)
+            lo, hi = sole.min(axis=0), sole.max(axis=0)
+            values = (lo[0], hi[0], lo[1], hi[1])
+            out |= {f"balance.{k}": float(v) for k, v in zip(_SOLE_KEYS, values, strict=True)}
+    return out
 
 
 @dataclass(frozen=True)
@@ -165,7 +201,14 @@ def resolve_layers(
     layers.append(Layer(f"{graph.path}: nodes[{node.name}].params", flatten(node.params)))
     if robot:
         path = robot_layer_path(robot, "command line" if robot != graph.robot else str(graph.path))
-        layers.append(Layer(str(path), ros_params_section(path, load_yaml(path), node)))
+        # One layer: the derived values may be valid only with the tuned ones
+        # (the G1's sole rectangle with its insets), and each layer is checked alone.
+        values = robot_values(robot, config_class(node))
+        source = f"config/robots/{robot}.yaml (derived)"
+        if path is not None:
+            values |= ros_params_section(path, load_yaml(path), node)
+            source = f"{path} + {source}"
+        layers.append(Layer(source, values))
     if scenario:
         path = CONFIG_DIR / "scenarios" / f"{scenario}.yaml"
         data = load_yaml(path)

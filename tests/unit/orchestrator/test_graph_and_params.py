@@ -2,9 +2,11 @@
 
 import textwrap
 
+import numpy as np
 import pytest
 
 from tablis_teleop.core.errors import ConfigError
+from tablis_teleop.core.kinematics.robot_model import load_robot
 from tablis_teleop.link_key import write_new_key
 from tablis_teleop.orchestrator.graph import available_graphs, load_graph
 from tablis_teleop.orchestrator.params import parse_set, resolve_params
@@ -313,10 +315,8 @@ def test_preflight_passes_for_the_shipped_scenarios():
     assert any(p.name == "operator_tracker" for p in plan.nodes)
 
 
-def test_a_robot_without_a_parameter_layer_is_refused_listing_the_robots():
-    # romeo and g1 have an IK description (config/robots/) but no node parameters: running
-    # the graph would drive Talos while run.yaml said romeo.
-    for robot in ("romeo", "g1", "nosuch"):
+def test_a_robot_without_a_description_is_refused_listing_the_robots():
+    for robot in ("nosuch", "../robots/talos"):
         with pytest.raises(ConfigError) as err:
             make_plan(RunOptions(graph="unilateral", robot=robot))
         assert (err.value.source, err.value.key, err.value.value) == (
@@ -324,10 +324,37 @@ def test_a_robot_without_a_parameter_layer_is_refused_listing_the_robots():
             "--robot",
             robot,
         )
-        assert "the node graphs drive talos" in err.value.reason
-        assert "config/robots/: g1, romeo, talos" in err.value.reason
+        assert "robots: g1, romeo, talos" in err.value.reason
 
 
-def test_the_default_robot_layer_reaches_every_node():
-    plan = make_plan(RunOptions(graph="unilateral", robot="talos"))
-    assert {p.params.get("robot") for p in plan.nodes if "robot" in p.params} == {"talos"}
+@pytest.mark.parametrize("robot", ["talos", "g1"])
+def test_the_robot_reaches_every_node_and_the_assist_gets_its_sole_rectangle(robot):
+    """--robot NAME: every node with a robot parameter drives NAME.
+
+    The balance assist's sole rectangle is the bounding box of NAME's right sole
+    polygon (config/robots/).
+    """
+    plan = make_plan(RunOptions(graph="unilateral", robot=robot))
+    with_robot = [p for p in plan.nodes if "robot" in p.params]
+    assert {p.name for p in with_robot} >= {"humanoid_sim", "ik_smoother", "slave_stabilizer"}
+    assert {p.params["robot"] for p in with_robot} == {robot}
+    sole = np.asarray(load_robot(robot).sole_polygons_m["right_foot"])
+    assist = next(p for p in plan.nodes if p.name == "balance_assist").params
+    assert [assist[f"balance.sole_{k}"] for k in ("x_min_m", "x_max_m", "y_min_m", "y_max_m")] == [
+        sole[:, 0].min(),
+        sole[:, 0].max(),
+        sole[:, 1].min(),
+        sole[:, 1].max(),
+    ]
+
+
+def test_talos_keeps_its_tuned_values_and_its_sole_rectangle():
+    """The derived rectangle is the one the Talos layer used to write (x ±0.105, y ±0.065 m)."""
+    assist = next(
+        p
+        for p in make_plan(RunOptions(graph="unilateral", robot="talos")).nodes
+        if p.name == "balance_assist"
+    ).params
+    assert (assist["balance.sole_x_min_m"], assist["balance.sole_x_max_m"]) == (-0.105, 0.105)
+    assert (assist["balance.sole_y_min_m"], assist["balance.sole_y_max_m"]) == (-0.065, 0.065)
+    assert assist["balance.safe_inset_outer_m"] == 0.04  # config/params/robots/talos.yaml
