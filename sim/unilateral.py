@@ -17,19 +17,17 @@ Fig 3.11-3.13 ablation):
 4. the IK/smoother pipeline, the command guard and the stabilizer of
    :class:`sim.scenarios.SlaveLoop`; physics stepped to t + 2 ms.
 
-The assist's settings are the node's robot layer (``balance.*`` of
-``config/params/robots/talos.yaml``). ``internals = True`` records the
-assist's foot modes, extended DCM, CCM, ZMPs, velocity scale and the true COM
-per cycle for diagnosis.
+The assist's settings are the node's robot layer (``balance.*``: derived from
+``config/robots/talos.yaml`` and tuned in ``config/params/robots/talos.yaml``).
+``internals = True`` records the assist's foot modes, extended DCM, CCM, ZMPs,
+velocity scale and the true COM per cycle for diagnosis.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
-import yaml
 
 from sim.scenarios import SlaveLoop
 from sim.world import NS_PER_S, WorldConfig
@@ -39,20 +37,23 @@ from tablis_teleop.core.operator.scenarios import Scenario, scenario_from_file
 from tablis_teleop.core.operator.tracker import OperatorTracker, TrackerConfig
 from tablis_teleop.core.stages.assist import AssistStage
 from tablis_teleop.core.stages.tracker import TrackerStage
+from tablis_teleop.orchestrator.graph import NodeSpec
+from tablis_teleop.orchestrator.params import robot_layer
 
-REPO = Path(__file__).resolve().parents[1]
-ROBOT_PARAMS = REPO / "config" / "params" / "robots" / "talos.yaml"
-
-
-def robot_balance_config(path: Path = ROBOT_PARAMS, **overrides: object) -> BalanceConfig:
-    """The balance_assist node's robot layer (``balance.*`` of ``path``) as a BalanceConfig."""
-    layer = yaml.safe_load(path.read_text())["balance_assist"]["ros__parameters"]["balance"]
-    return config_from_mapping(BalanceConfig, {**layer, **overrides}, source=str(path))
+ASSIST_NODE = NodeSpec("balance_assist", "tablis_teleop.nodes.balance_assist", "local")
 
 
-# Talos soles (config/robots/talos.yaml; the robot layer of the balance_assist node).
-TALOS_SOLE = {"sole_x_min_m": -0.105, "sole_x_max_m": 0.105, "sole_y_min_m": -0.065,
-              "sole_y_max_m": 0.065}  # fmt: skip
+def robot_balance_config(robot: str = "talos", **overrides: object) -> BalanceConfig:
+    """The balance_assist node's robot layer (``balance.*``) as a BalanceConfig.
+
+    The sole rectangle derived from ``config/robots/ROBOT.yaml`` and the tuned
+    values of ``config/params/robots/ROBOT.yaml``, exactly as the orchestrator
+    gives the node.
+    """
+    layer = robot_layer(robot, ASSIST_NODE)
+    balance = {k.removeprefix("balance."): v for k, v in layer.values.items()
+               if k.startswith("balance.")}  # fmt: skip
+    return config_from_mapping(BalanceConfig, {**balance, **overrides}, source=layer.source)
 
 
 @dataclass

@@ -98,6 +98,22 @@ class Layer:
     values: Mapping[str, Any]
 
 
+def robot_layer(robot: str, node: NodeSpec, path: Path | None = None) -> Layer:
+    """The robot's layer for ``node``: :func:`robot_values`, then its tuned values.
+
+    One layer, not two: the derived values may be valid only with the tuned
+    ones (the G1's sole rectangle with its insets), and each layer is checked
+    on its own. ``path``: the tuned file (default: :func:`robot_layer_path`).
+    """
+    path = robot_layer_path(robot) if path is None else path
+    values = robot_values(robot, config_class(node))
+    source = f"config/robots/{robot}.yaml (derived)"
+    if path is not None:
+        values |= ros_params_section(path, load_yaml(path), node)
+        source = f"{path} + {source}"
+    return Layer(source, values)
+
+
 def flatten(mapping: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
     """``{"a": {"b": 1}}`` -> ``{"a.b": 1}`` (ROS' own rule for nested parameters)."""
     out: dict[str, Any] = {}
@@ -201,14 +217,7 @@ def resolve_layers(
     layers.append(Layer(f"{graph.path}: nodes[{node.name}].params", flatten(node.params)))
     if robot:
         path = robot_layer_path(robot, "command line" if robot != graph.robot else str(graph.path))
-        # One layer: the derived values may be valid only with the tuned ones
-        # (the G1's sole rectangle with its insets), and each layer is checked alone.
-        values = robot_values(robot, config_class(node))
-        source = f"config/robots/{robot}.yaml (derived)"
-        if path is not None:
-            values |= ros_params_section(path, load_yaml(path), node)
-            source = f"{path} + {source}"
-        layers.append(Layer(source, values))
+        layers.append(robot_layer(robot, node, path))
     if scenario:
         path = CONFIG_DIR / "scenarios" / f"{scenario}.yaml"
         data = load_yaml(path)
