@@ -39,7 +39,9 @@ def _add_run_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--record", type=Path, help="record all topics to this new bag directory")
     p.add_argument("--set", action="append", default=[], dest="sets", metavar="NODE.KEY=VALUE",
                    help="override a node parameter (highest layer; repeatable)")  # fmt: skip
-    p.add_argument("--robot", help="robot parameter layer (config/params/robots/NAME.yaml)")
+    p.add_argument(
+        "--robot", help="robot: config/robots/NAME.yaml (+ tuned config/params/robots/NAME.yaml)"
+    )
     p.add_argument("--scenario", help="scenario parameter layer (config/scenarios/NAME.yaml)")
     p.add_argument(
         "--domain-id", type=int, help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID or per-pid)"
