@@ -155,10 +155,12 @@ def test_client_sees_the_channels_and_the_robot_move(ros, robot):
         windows = json.loads(client.messages["/live/delay"][-1])["segments"]
         assert windows["slave/sim"]["mean_s"] == pytest.approx(0.004)
         # The meshes (STL bytes embedded) went once, at the subscription, not with every tick.
+        # Several ticks must have passed first: how many the waits above saw depends on
+        # the wall clock (the 25 Hz timer), and a fast run had seen only two.
+        assert published_until(lambda: len(client.messages["/live/transforms"]) > 2)
         meshes = client.messages["/live/slave/meshes"]
         assert len(meshes) == 1 and len(meshes[0]) > 1_000_000
         assert b"slave/left_sole_link" in meshes[0] or b"slave/leg_left_6_link" in meshes[0]
-        assert len(client.messages["/live/transforms"]) > 2
     finally:
         client.close()
 
