@@ -257,10 +257,9 @@ def pd_gains(
 
 def floating_base_mobility(robot: RobotModel) -> np.ndarray:
     """Joint block of the floating-base ``M⁻¹`` (1/(kg m²)) at the initial posture, IK joints."""
-    data = robot.model.createData()
-    mass = pin.crba(robot.model, data, np.asarray(robot.q_initial))
-    mass = 0.5 * (mass + mass.T)
-    return np.linalg.inv(mass)[6:, 6:]
+    minv = pin.computeMinverse(robot.model, robot.model.createData(), np.asarray(robot.q_initial))
+    minv = np.triu(minv) + np.triu(minv, 1).T  # Pinocchio fills the upper triangle only
+    return minv[6:, 6:]
 
 
 def coupled_damping_dt(kd_nms: np.ndarray, mobility: np.ndarray, dt_s: float) -> float:
