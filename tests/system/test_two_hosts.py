@@ -3,10 +3,18 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 
 import numpy as np
 import pytest
+from machine_stalls import (
+    StallWitness,
+    describe,
+    link_part_of_round_trips_ms,
+    stall_windows,
+    stalled_fraction,
+)
 from system_helpers import link_part_ms, requires_root, run_teleop
 
 from tablis_teleop.analysis.delay import load_delay_samples
@@ -17,6 +25,7 @@ pytestmark = [pytest.mark.slow, pytest.mark.netns, pytest.mark.wallclock, requir
 
 def _run(tmp_path, link: str, duration_s: float, seed: int = 0):
     bag = tmp_path / f"bag-{link}"
+    os.sync()  # earlier tests' bags written back now, not as disk stalls during the probing
     result = run_teleop("run", "--graph", "delay_probe", "--link", link, "--duration",
                         str(duration_s), "--record", str(bag), "--seed", str(seed), timeout_s=180)  # fmt: skip
     assert result.returncode == 0, result.stdout[-4000:] + result.stderr
@@ -28,8 +37,20 @@ def _run(tmp_path, link: str, duration_s: float, seed: int = 0):
     return load_delay_samples(bag), bag
 
 
+def _link_ms(samples, bag, witness: StallWitness):
+    """The slave segment's round trips less the machine's witnessed stalls (machine_stalls)."""
+    stats = json.loads((bag / "link_stats.json").read_text())
+    windows = stall_windows(witness, stats, samples["master"])
+    slave = samples["slave"]
+    why = describe(windows, slave, 100.0)
+    # A run stalled this much measured the machine, not the link: it says so and fails.
+    assert stalled_fraction(windows, slave) < 0.1, why
+    return link_part_of_round_trips_ms(slave, windows), why
+
+
 def test_nominal_link_adds_about_a_ping_and_no_spikes(tmp_path):
-    samples, bag = _run(tmp_path, "nominal", 5)
+    with StallWitness() as witness:
+        samples, bag = _run(tmp_path, "nominal", 5)
     master, slave = samples["master"].summary(), samples["slave"].summary()
     assert master["count"] > 300 and slave["count"] > 300
     # The link part of the slave segment (system_helpers.link_part_ms): two crossings
@@ -37,10 +58,11 @@ def test_nominal_link_adds_about_a_ping_and_no_spikes(tmp_path):
     # 0.3-0.8 ms each measured on an idle 2-core machine). Medians: one scheduler stall of this wall-clock run
     # moves a 5 s mean by milliseconds (CI saw a local master segment at 8.0 ms mean).
     assert 1.0 < link_part_ms(master, slave) < 6.0, (master, slave)
-    # No interference-sized delays: at most a stray scheduler stall of this
-    # 2-core machine (one probe in 200), never a stall's sawtooth.
-    rtt_ms = samples["slave"].rtt_s * 1e3
-    assert np.mean(rtt_ms >= 100.0) < 0.005
+    # No interference-sized delays in the link's part of the round trips: what a
+    # stall of the machine added is taken off (machine_stalls); one probe in 200
+    # may still meet a stall no witness saw, never a stall's sawtooth.
+    link_ms, why = _link_ms(samples, bag, witness)
+    assert np.mean(link_ms >= 100.0) < 0.005, why
     assert slave["loss"] < 0.05
     assert (bag / "link_stats.json").is_file()
     assert (bag / "master" / "metadata.yaml").is_file() and (
@@ -66,19 +88,27 @@ def test_interference_shows_stalls_of_100_ms(tmp_path):
     longest_ms = max(ms for t, ms in stalls if 2.0 <= t < 12.0)
     assert longest_ms >= 100.0
     longest_in_run_ms = max(ms for t, ms in scheduled_stalls("interference", seed, 16.0))
-    samples, _ = _run(tmp_path, "interference", 14, seed=seed)
+    with StallWitness() as witness:
+        samples, bag = _run(tmp_path, "interference", 14, seed=seed)
     slave = samples["slave"]
+    # The link's part (the machine's witnessed stalls taken off): the link's own
+    # stall is seen by no witness, so it must be there in full.
+    link_ms, why = _link_ms(samples, bag, witness)
     # The first probe through the two gateways pays their first-sample costs (one
     # round trip of ~0.3 s once, then a few ms): left out of the bound below.
-    rtt_ms = slave.rtt_s[slave.t_s >= slave.t_s[0] + 0.5] * 1e3
-    assert rtt_ms.max() >= 100.0, slave.summary()
+    link_ms = link_ms[slave.t_s >= slave.t_s[0] + 0.5]
+    assert link_ms.max() >= 100.0, (slave.summary(), why)
     # The stall's sawtooth: the probes queued behind it (100 Hz) come back with
     # delays falling ~10 ms apart from the stall length down.
-    assert np.sum(rtt_ms >= 0.5 * longest_ms) >= 4
+    assert np.sum(link_ms >= 0.5 * longest_ms) >= 4, why
     # A stall plus host noise, never more than the run's longest stall and that noise.
-    assert rtt_ms.max() < longest_in_run_ms + 150.0
-    master_ms = samples["master"].rtt_s * 1e3
-    assert np.mean(master_ms >= 100.0) < 0.005  # the master segment never crosses the link
+    assert link_ms.max() < longest_in_run_ms + 150.0, why
+    # The master segment never crosses the link (judged with the thread's and the
+    # emulator's witness only, not its own).
+    stats = json.loads((bag / "link_stats.json").read_text())
+    machine = stall_windows(witness, stats, None)
+    master_ms = link_part_of_round_trips_ms(samples["master"], machine)
+    assert np.mean(master_ms >= 100.0) < 0.005, describe(machine, samples["master"], 100.0)
 
 
 def test_outage_profile_is_armed_at_readiness_and_drops_frames(tmp_path):

@@ -48,7 +48,11 @@ count as ``dropped_outage``.
 Counters per direction: frames and bytes in, forwarded, dropped by loss,
 queue, outage, cut, write errors, frames in flight; plus the release lateness (time
 between a frame's due time and its write, the emulator's own added delay on
-top of the model; a ring of the last 4096 frames).
+top of the model; a ring of the last 4096 frames). Releases at least 5 ms late
+are also kept as wall-clock windows (``late_windows_wall_s``, Unix seconds,
+overlapping ones merged, at most 256): when the emulator itself was held up
+(a stall of the machine, not a delay of the profile), so a wall-clock
+measurement across the link can tell the two apart.
 """
 
 from __future__ import annotations
@@ -93,6 +97,10 @@ MAX_FRAME_BYTES = 65535
 # the other or the release of due frames.
 READ_BURST = 64
 LATENCY_RING = 4096
+# A release this late means the emulator was held up (the machine stalled it):
+# its window is kept, so measurements can set the machine's delay apart.
+LATE_WINDOW_MIN_S = 5e-3
+MAX_LATE_WINDOWS = 256
 PR_SET_TIMERSLACK = 29
 # Longest stretch spun before a due frame instead of sleeping: bounds the CPU
 # spent per wake-up and the delay added to frames arriving meanwhile.
@@ -239,6 +247,9 @@ class LinkEmulator:
         self._lateness_s = np.zeros(LATENCY_RING)
         self._lateness_count = 0
         self._t0 = time.monotonic()
+        self._wall_at_t0_s = time.time()
+        self.late_windows_wall_s: list[list[float]] = []  # [start, end], merged
+        self.late_windows_dropped = 0
         self._wake_r, self._wake_w = os.pipe2(os.O_NONBLOCK | os.O_CLOEXEC)
         self._pending_signals: list[int] = []
         self._wake_margin_s = INITIAL_WAKE_MARGIN_S
@@ -398,7 +409,20 @@ class LinkEmulator:
             },
             "model": self.model.counters(),
             "release_lateness_us": lateness,
+            "late_windows_wall_s": [list(w) for w in self.late_windows_wall_s],
+            "late_windows_dropped": self.late_windows_dropped,
         }
+
+    def _note_late_release(self, due_s: float, released_s: float) -> None:
+        """Keep [due, release] in wall seconds, merged with the last window if they overlap."""
+        start, end = self._wall_at_t0_s + due_s, self._wall_at_t0_s + released_s
+        windows = self.late_windows_wall_s
+        if windows and start <= windows[-1][1]:
+            windows[-1][1] = max(windows[-1][1], end)
+        elif len(windows) < MAX_LATE_WINDOWS:
+            windows.append([start, end])
+        else:
+            self.late_windows_dropped += 1
 
     # -- forwarding -----------------------------------------------------------
 
@@ -443,6 +467,8 @@ class LinkEmulator:
                 counters.bytes_forwarded += len(frame)
                 self._lateness_s[self._lateness_count % LATENCY_RING] = now_s - due_s
                 self._lateness_count += 1
+                if now_s - due_s >= LATE_WINDOW_MIN_S:
+                    self._note_late_release(due_s, now_s)
 
     def _sync_model_counters(self) -> None:
         for direction, model_counts in zip(

@@ -1,4 +1,4 @@
-"""The link emulator's outage handling, on socket pairs instead of TAP devices (no root).
+"""The link emulator's outage handling and late-release windows, on socket pairs (no root).
 
 The forwarding loop's drop decision (``_read_frames`` -> model -> queue ->
 ``_release_due``) runs on real file descriptors: a SEQPACKET socket pair
@@ -145,3 +145,25 @@ def test_tc_netem_refuses_an_outage_even_when_partial_is_allowed():
         assert "cannot schedule link outages" in info.value.reason
     args, dropped = netem_args(load_profile(REPO / "config" / "netem" / "nominal.yaml"))
     assert args[:3] == ["netem", "delay", "1ms"] and dropped == []
+
+
+def _send_and_release(emu, clock, hosts, sent_s: float, released_s: float) -> None:
+    clock.t_s = sent_s
+    hosts["a"].send(b"frame")
+    emu._read_frames(Direction.FORWARD)
+    clock.t_s = released_s
+    emu._release_due()
+    assert hosts["b"].recv(65535) == b"frame"
+
+
+def test_releases_held_up_by_the_machine_are_kept_as_wall_windows(emulator):
+    emu, clock, hosts = emulator
+    wall0 = emu._wall_at_t0_s
+    _send_and_release(emu, clock, hosts, 1.0, 1.001)  # 1 ms late: ordinary timer noise
+    _send_and_release(emu, clock, hosts, 2.0, 2.3)  # the emulator stalled 0.3 s
+    _send_and_release(emu, clock, hosts, 2.25, 2.4)  # overlaps the stall: one window
+    _send_and_release(emu, clock, hosts, 3.0, 3.01)
+    windows = emu.stats()["late_windows_wall_s"]
+    assert windows == [pytest.approx([wall0 + 2.0, wall0 + 2.4]),
+                       pytest.approx([wall0 + 3.0, wall0 + 3.01])]  # fmt: skip
+    assert emu.stats()["late_windows_dropped"] == 0
