@@ -33,6 +33,7 @@ from sim.scenarios import SlaveLoop
 from sim.world import NS_PER_S, WorldConfig
 from tablis_teleop.core.balance.assist import BalanceConfig
 from tablis_teleop.core.config import config_from_mapping
+from tablis_teleop.core.kinematics.robot_model import DEFAULT_ROBOT
 from tablis_teleop.core.operator.scenarios import Scenario, scenario_from_file
 from tablis_teleop.core.operator.tracker import OperatorTracker, TrackerConfig
 from tablis_teleop.core.stages.assist import AssistStage
@@ -43,7 +44,7 @@ from tablis_teleop.orchestrator.params import robot_layer
 ASSIST_NODE = NodeSpec("balance_assist", "tablis_teleop.nodes.balance_assist", "local")
 
 
-def robot_balance_config(robot: str = "talos", **overrides: object) -> BalanceConfig:
+def robot_balance_config(robot: str = DEFAULT_ROBOT, **overrides: object) -> BalanceConfig:
     """The balance_assist node's robot layer (``balance.*``) as a BalanceConfig.
 
     The sole rectangle derived from ``config/robots/ROBOT.yaml`` and the tuned

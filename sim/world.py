@@ -62,6 +62,7 @@ from tablis_teleop.core.balance.support_region import ConvexPolygon
 from tablis_teleop.core.config import param
 from tablis_teleop.core.errors import ConfigError, InputRejected
 from tablis_teleop.core.kinematics.robot_model import (
+    DEFAULT_ROBOT,
     END_EFFECTORS,
     FEET,
     RobotModel,
@@ -85,7 +86,7 @@ NS_PER_S = 1_000_000_000
 class WorldConfig:
     """Physics, robot and scene of one slave world."""
 
-    robot: str = param("talos", "robot YAML: config/robots/<name>.yaml or a path")
+    robot: str = param(DEFAULT_ROBOT, "robot YAML: config/robots/<name>.yaml or a path")
     scene: str = param("flat", "scene: sim/scenes/<name>.yaml or a path")
     scene_parameters: tuple[str, ...] = param((), "scene parameter overrides NAME=NUMBER")
     physics_dt_s: float = param(0.001, "physics step (s)", lo=1e-4, hi=0.01)

@@ -10,20 +10,18 @@
 name: bilateral_local
 description: TABLIS master (walking) + humanoid slave on one host, lockstep, the link in sim time.
 clock: lockstep
-robot: talos
 link: {profile: ideal}
 nodes:
   - name: humanoid_sim
     executable: sim.nodes.humanoid_sim
-    params: {mode: lockstep, robot: talos, scene: flat}
+    params: {mode: lockstep, scene: flat}
     outputs: [/slave/sensors]
   - name: slave_stabilizer
     executable: tablis_teleop.nodes.slave_stabilizer
-    params: {robot: talos, use_floor_heights: true}
+    params: {use_floor_heights: true}
     outputs: [/slave/joint_command]
   - name: ik_smoother
     executable: tablis_teleop.nodes.ik_smoother
-    params: {robot: talos}
     # Restarted (as balance_assist and floor_height_detector), it rejoins the chain
     # at the stamp it is asked for: SIGKILLed mid-walk, the robot's joint targets
     # stay within 1e-3 rad of the unfaulted walk (teleop bench faults). The sims,
@@ -36,7 +34,6 @@ nodes:
     restart: {policy: on-failure, max_restarts: 3, backoff_s: 0.5}
   - name: floor_height_detector
     executable: tablis_teleop.nodes.floor_height_detector
-    params: {robot: talos}
     restart: {policy: on-failure, max_restarts: 3, backoff_s: 0.5}
   # Mode manager: serves /teleop/set_mode (SetTeleopMode), publishes /teleop/mode;
   # UNKNOWN_TERRAIN sets balance_assist's unknown_terrain parameter.
@@ -46,9 +43,7 @@ nodes:
     params: {initial_state: SYNC, balance_node: balance_assist}
   - name: operator_tracker
     executable: tablis_teleop.nodes.operator_tracker
-    # COM over the stance foot on the robot: TALOS half stance width 0.085 m /
-    # (scale 0.96 x TABLIS half stance width 0.17 m) (core/operator/tablis_source.py).
-    params: {source: tablis, robot: talos, tablis: {support_lateral_ratio: 0.52}}
+    params: {source: tablis}
     outputs: [/operator/targets]
   - name: tablis_sim
     executable: sim.tablis.nodes.tablis_sim

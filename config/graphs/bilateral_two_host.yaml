@@ -24,7 +24,6 @@
 name: bilateral_two_host
 description: TABLIS master (walking) on one host, humanoid slave on the other, lockstep each, link between.
 clock: lockstep
-robot: talos
 hosts:
   master: {address: 10.231.0.1/24, clock_topic: /master/clock}
   slave: {address: 10.231.0.2/24, clock_topic: /slave/clock}
@@ -70,17 +69,16 @@ nodes:
   - name: humanoid_sim
     executable: sim.nodes.humanoid_sim
     host: slave
-    params: {mode: lockstep, robot: talos, scene: flat}
+    params: {mode: lockstep, scene: flat}
     outputs: [/slave/sensors]
   - name: slave_stabilizer
     executable: tablis_teleop.nodes.slave_stabilizer
     host: slave
-    params: {robot: talos, use_floor_heights: true}
+    params: {use_floor_heights: true}
     outputs: [/slave/stabilizer_state]
   - name: ik_smoother
     executable: tablis_teleop.nodes.ik_smoother
     host: slave
-    params: {robot: talos}
     # Restarted, it rejoins where it left off (bilateral_local.yaml, teleop bench faults).
     restart: {policy: on-failure, max_restarts: 3, backoff_s: 0.5}
   - name: balance_assist
@@ -91,7 +89,6 @@ nodes:
   - name: floor_height_detector
     executable: tablis_teleop.nodes.floor_height_detector
     host: slave
-    params: {robot: talos}
     restart: {policy: on-failure, max_restarts: 3, backoff_s: 0.5}
   # Mode manager: serves /teleop/set_mode (SetTeleopMode), publishes /teleop/mode;
   # UNKNOWN_TERRAIN sets balance_assist's unknown_terrain parameter.
@@ -103,9 +100,7 @@ nodes:
   - name: operator_tracker
     executable: tablis_teleop.nodes.operator_tracker
     host: slave
-    # COM over the stance foot on the robot: TALOS half stance width 0.085 m /
-    # (scale 0.96 x TABLIS half stance width 0.17 m) (core/operator/tablis_source.py).
-    params: {source: tablis, robot: talos, tablis: {support_lateral_ratio: 0.52}}
+    params: {source: tablis}
     outputs: [/operator/status]
   - name: tablis_sim
     executable: sim.tablis.nodes.tablis_sim

@@ -9,13 +9,12 @@ clock: lockstep
 nodes:
   - name: humanoid_sim
     executable: sim.nodes.humanoid_sim
-    params: {robot: talos, scene: flat, mode: lockstep}
+    params: {scene: flat, mode: lockstep}
     outputs: [/slave/sensors, /slave/ground_truth]
   - name: slave_stabilizer
     executable: tablis_teleop.nodes.slave_stabilizer
-    params: {robot: talos}
     outputs: [/slave/joint_command, /slave/stabilizer_state]
   - name: command
     executable: sim.nodes.scripted_command
-    params: {robot: talos, motion: {name: stand}}
+    params: {motion: {name: stand}}
     outputs: [/slave/whole_body_command]

@@ -8,19 +8,16 @@
 name: unilateral
 description: Operator tracker -> balance assist -> IK/smoother -> stabilizer -> humanoid sim (lockstep).
 clock: lockstep
-robot: talos
 nodes:
   - name: humanoid_sim
     executable: sim.nodes.humanoid_sim
-    params: {mode: lockstep, robot: talos, scene: flat}
+    params: {mode: lockstep, scene: flat}
     outputs: [/slave/sensors]
   - name: slave_stabilizer
     executable: tablis_teleop.nodes.slave_stabilizer
-    params: {robot: talos}
     outputs: [/slave/joint_command]
   - name: ik_smoother
     executable: tablis_teleop.nodes.ik_smoother
-    params: {robot: talos}
     # Restarted, it rejoins where it left off (bilateral_local.yaml, teleop bench faults).
     restart: {policy: on-failure, max_restarts: 3, backoff_s: 0.5}
   - name: balance_assist
@@ -28,5 +25,5 @@ nodes:
     restart: {policy: on-failure, max_restarts: 3, backoff_s: 0.5}
   - name: operator_tracker
     executable: tablis_teleop.nodes.operator_tracker
-    params: {source: scenario, scenario: standing_idle, robot: talos}
+    params: {source: scenario, scenario: standing_idle}
     outputs: [/operator/targets]

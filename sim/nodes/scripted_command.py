@@ -28,7 +28,7 @@ from tablis_interfaces.msg import SlaveSensors, WholeBodyCommand
 from sim.motions import MotionConfig, make_motion
 from tablis_teleop.conversions import append_stage, ns_from_time, to_msg
 from tablis_teleop.core.config import param
-from tablis_teleop.core.kinematics.robot_model import load_robot
+from tablis_teleop.core.kinematics.robot_model import DEFAULT_ROBOT, load_robot
 from tablis_teleop.core.kinematics.whole_body_ik import targets_from_posture
 from tablis_teleop.core.stages.ik import IkStage
 from tablis_teleop.nodes.base import run_node, wall_ns
@@ -40,7 +40,7 @@ from tablis_teleop.nodes.params import declare_params
 class ScriptedCommandConfig:
     """Parameters of scripted_command."""
 
-    robot: str = param("talos", "robot YAML: config/robots/<name>.yaml or a path")
+    robot: str = param(DEFAULT_ROBOT, "robot YAML: config/robots/<name>.yaml or a path")
     control_period_s: float = param(0.002, "nominal control period (s)", lo=0.0005, hi=0.05)
     motion: MotionConfig = field(default_factory=MotionConfig)
 

@@ -169,6 +169,7 @@ def _analyse(bag: Path) -> int:
 
 def _unilateral_part(out_dir: Path, duration_s: float | None, scenario: str,
                      foxglove_port: int | None = None) -> int:  # fmt: skip
+    from tablis_teleop.analysis.recording import run_robot
     from tablis_teleop.analysis.unilateral import unilateral_metrics
     from tablis_teleop.benchmarks.unilateral import format_table
     from tablis_teleop.core.kinematics.robot_model import load_robot
@@ -188,7 +189,7 @@ def _unilateral_part(out_dir: Path, duration_s: float | None, scenario: str,
     if code != 0:
         print(f"teleop demo: the unilateral run failed (exit {code}); logs in {out_dir}")
         return code
-    metrics = unilateral_metrics(bag, load_robot("talos"))
+    metrics = unilateral_metrics(bag, load_robot(run_robot(bag)))
     print(format_table({scenario: metrics}))
     return max(_analyse(bag), 1 if metrics.get("fall", {}).get("fallen") else 0)
 

@@ -22,6 +22,7 @@ from tablis_interfaces.msg import (
 
 from tablis_teleop.conversions import from_msg, header, ns_from_time, point, to_msg
 from tablis_teleop.core import types as ct
+from tablis_teleop.core.kinematics.robot_names import DEFAULT_ROBOT
 from tablis_teleop.core.lockstep import Waiting
 from tablis_teleop.nodes.balance_assist import (
     ASSISTED_TOPIC,
@@ -31,21 +32,23 @@ from tablis_teleop.nodes.balance_assist import (
     STABILIZER_TOPIC,
     STATE_TOPIC,
     BalanceAssistNode,
+    BalanceAssistNodeConfig,
 )
 from tablis_teleop.nodes.base import STREAM_QOS
 from tablis_teleop.nodes.lockstep import LOCKSTEP_QOS
+from tablis_teleop.orchestrator.params import robot_values
 
 P = 2_000_000  # the control period at rate_hz 500
 T0 = 10**9  # the first cycle (on the period grid)
 
-TALOS_SOLE = [Parameter("balance.sole_x_min_m", value=-0.105),
-              Parameter("balance.sole_x_max_m", value=0.105),
-              Parameter("balance.sole_y_min_m", value=-0.065),
-              Parameter("balance.sole_y_max_m", value=0.065)]  # fmt: skip
+# The robot's sole, as the orchestrator gives it (derived from config/robots/).
+ROBOT_SOLE = [Parameter(k, value=v)
+              for k, v in robot_values(DEFAULT_ROBOT, BalanceAssistNodeConfig).items()
+              if k.startswith("balance.sole_")]  # fmt: skip
 
 
 def _realtime_chain(ros, **params):
-    overrides = [*TALOS_SOLE, *(Parameter(k, value=v) for k, v in params.items())]
+    overrides = [*ROBOT_SOLE, *(Parameter(k, value=v) for k, v in params.items())]
     node = ros.add(BalanceAssistNode, parameter_overrides=overrides)
     pub = ros.publisher(WholeBodyTargets, OPERATOR_TOPIC, STREAM_QOS)
     out = ros.collect(WholeBodyTargets, ASSISTED_TOPIC, STREAM_QOS)
@@ -212,7 +215,7 @@ def _lockstep(ros, prefix="", **params):
 
     ``prefix`` remaps every topic under it (a second node in the same test).
     """
-    overrides = [*TALOS_SOLE, Parameter("use_sim_time", value=True)]
+    overrides = [*ROBOT_SOLE, Parameter("use_sim_time", value=True)]
     overrides += [Parameter(k, value=v) for k, v in params.items()]
     inputs = {
         "targets": (WholeBodyTargets, OPERATOR_TOPIC),

@@ -13,3 +13,10 @@ balance_assist:
       # lock (ZMP 0.02 m inside the safe region) then ends 1.4 mm inside the
       # operator's 0.0864 m COM.
       safe_inset_outer_m: 0.04
+operator_tracker:
+  ros__parameters:
+    tablis:
+      # With TABLIS as the source: the COM over the stance foot on the robot, Talos'
+      # half stance width 0.085 m / (scale 0.96 x TABLIS half stance width 0.17 m)
+      # (core/operator/tablis_source.py).
+      support_lateral_ratio: 0.52

@@ -193,6 +193,20 @@ class Recording:
         return (self.run_config or {}).get("robot")
 
 
+def run_robot(bag: Path) -> str:
+    """The robot a recorded run drove (its run.yaml, beside or above the bag), else the default."""
+    from tablis_teleop.core.kinematics.robot_model import DEFAULT_ROBOT
+
+    for run_file in (bag / "run.yaml", bag.parent / "run.yaml"):
+        try:
+            robot = yaml.safe_load(run_file.read_text()).get("robot")
+        except (OSError, yaml.YAMLError, AttributeError):
+            continue
+        if isinstance(robot, str) and robot:
+            return robot
+    return DEFAULT_ROBOT
+
+
 def _read_json(path: Path) -> dict[str, Any] | None:
     try:
         return json.loads(path.read_text())

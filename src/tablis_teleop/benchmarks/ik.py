@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from tablis_teleop.core.kinematics.robot_model import RobotModel, load_robot
+from tablis_teleop.core.kinematics.robot_model import DEFAULT_ROBOT, RobotModel, load_robot
 from tablis_teleop.core.kinematics.smoother import whole_body_smoother
 from tablis_teleop.core.kinematics.whole_body_ik import (
     FrameTarget,
@@ -310,7 +310,9 @@ def plot_fig_3_8(robot: RobotModel, path: str, dt: float, iterations: int = 1) -
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the benchmark; returns 0 (1 if our p99 misses the 1 ms target)."""
     parser = argparse.ArgumentParser(prog="teleop bench ik", description=__doc__.split("\n\n")[0])
-    parser.add_argument("--robot", default="talos", help="robot name or YAML path (default talos)")
+    parser.add_argument(
+        "--robot", default=DEFAULT_ROBOT, help=f"robot name or YAML path (default {DEFAULT_ROBOT})"
+    )
     parser.add_argument("--cycles", type=int, default=3000, help="control cycles (default 3000)")
     parser.add_argument(
         "--dt", type=float, default=DEFAULT_DT_S, help="control period in s (default 0.002)"

@@ -38,6 +38,7 @@ import numpy as np
 from sim.motions import MotionConfig, step_phases
 from sim.scenarios import SlaveLoop, push_threshold, run_scenario
 from sim.world import HumanoidWorld, WorldConfig
+from tablis_teleop.core.kinematics.robot_model import DEFAULT_ROBOT
 from tablis_teleop.core.stabilizer.stabilizer import StabilizerConfig
 
 REPO = Path(__file__).resolve().parents[3]
@@ -75,7 +76,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--stand-s", type=float, default=None, help="stand duration (s)")
     parser.add_argument("--push-resolution", type=float, default=None, help="N s")
     parser.add_argument("--graph-s", type=float, default=0.0, help="also run the node graph")
-    parser.add_argument("--robot", default="talos", help="config/robots/NAME.yaml (default talos)")
+    parser.add_argument(
+        "--robot", default=DEFAULT_ROBOT, help=f"config/robots/NAME.yaml (default {DEFAULT_ROBOT})"
+    )
     args = parser.parse_args(list(argv) if argv is not None else None)
     stand_s = args.stand_s if args.stand_s is not None else (10.0 if args.quick else 60.0)
     resolution = args.push_resolution or (4.0 if args.quick else 1.0)

@@ -17,6 +17,7 @@ import json
 import time
 from pathlib import Path
 
+from tablis_teleop.analysis.recording import run_robot
 from tablis_teleop.analysis.unilateral import unilateral_metrics
 from tablis_teleop.core.kinematics.robot_model import load_robot
 from tablis_teleop.orchestrator.graph import CONFIG_DIR, REPO_ROOT, load_yaml
@@ -68,7 +69,6 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", type=Path, default=None, help="output directory")
     args = p.parse_args(argv)
     out = args.out or REPO_ROOT / "runs" / f"unilateral-{time.strftime('%Y%m%d-%H%M%S')}"
-    robot = load_robot("talos")
     results: list[tuple[str, dict]] = []
     code = 0
     for name in args.scenario or SCENARIOS:
@@ -82,7 +82,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{name}: the run failed (exit {run_code}); logs in {out / f'run-{name}'}")
             code = 1
             continue
-        metrics = unilateral_metrics(bag, robot)
+        metrics = unilateral_metrics(bag, load_robot(run_robot(bag)))
         (bag / "metrics.json").write_text(json.dumps(metrics, indent=2, default=float))
         results.append((name, metrics))
         code |= int(metrics.get("fall", {}).get("fallen", False))

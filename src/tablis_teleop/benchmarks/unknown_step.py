@@ -32,8 +32,13 @@ from pathlib import Path
 import numpy as np
 
 from tablis_teleop.analysis.metrics import attach_motion, falls_metrics
-from tablis_teleop.analysis.recording import Recording, load_recording
+from tablis_teleop.analysis.recording import Recording, load_recording, run_robot
 from tablis_teleop.analysis.signals import compare
+from tablis_teleop.core.kinematics.robot_model import (
+    load_robot_config,
+    resolve_robot_yaml,
+    sole_box_m,
+)
 
 TELEOP = Path(__file__).resolve().parents[3] / "bringup_scripts" / "teleop"
 STEP_HEIGHT_M = 0.07
@@ -41,7 +46,6 @@ SIM_S = "18"
 STEP_X_M = 0.48  # centre of the 0.5 m deep step: its front edge at x = 0.23 m
 EDGE_X_M = STEP_X_M - 0.25
 FAR_EDGE_X_M = STEP_X_M + 0.25
-SOLE_BACK_M = 0.105  # Talos: sole frame to heel
 SCENE = f'["step_x_m={STEP_X_M}", "step_y_m=0.3", "step_width_m=0.6"]'
 SETS = (
     "humanoid_sim.scene=unknown_step", f"humanoid_sim.scene_parameters={SCENE}",
@@ -146,10 +150,10 @@ def run_mode(out: Path, extra: Sequence[str], env: dict[str, str]) -> bool:
 
 def load_with_motion(bag: Path) -> Recording:
     """The recording with the slave's FK (sole poses) attached."""
-    from tablis_teleop.core.kinematics.robot_model import load_robot
+    from tablis_teleop.core.kinematics.robot_model import DEFAULT_ROBOT, load_robot
 
     rec = load_recording(bag)
-    attach_motion(rec, load_robot("talos"))
+    attach_motion(rec, load_robot(rec.robot_name or DEFAULT_ROBOT))
     if rec.motion is None:
         raise ValueError(f"{bag}: no slave FK ({rec.motion_reason})")
     return rec
@@ -222,7 +226,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"{mode}: single support, slave stance sole Fz median {f['slave_median_n']:.0f} / "
               f"p99 {f['slave_p99_n']:.0f} N; master floor Fz median {f['master_median_n']:.0f} / "
               f"p99 {f['master_p99_n']:.0f} N (thesis 1200 N vs 200 N)")  # fmt: skip
-    print(f"(sim s / m / m/s; x of the sole frames, heel {SOLE_BACK_M} m behind; the step spans "
+    heel_m = -sole_box_m(load_robot_config(resolve_robot_yaml(run_robot(root / args.modes[0]))))[0]
+    print(f"(sim s / m / m/s; x of the sole frames, heel {heel_m:g} m behind; the step spans "
           f"x {EDGE_X_M:g}-{FAR_EDGE_X_M:g} m under the left lane; bags in {root})")  # fmt: skip
     return 0
 

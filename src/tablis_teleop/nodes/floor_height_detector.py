@@ -53,7 +53,7 @@ from tablis_interfaces.msg import FloorHeights, SlaveSensors, TeleopMode
 from tablis_teleop.conversions import append_stage
 from tablis_teleop.core.config import param
 from tablis_teleop.core.errors import InputRejected
-from tablis_teleop.core.kinematics.robot_model import load_robot
+from tablis_teleop.core.kinematics.robot_model import DEFAULT_ROBOT, load_robot
 from tablis_teleop.core.lockstep import Cycle, Exact, Inbox, Latest
 from tablis_teleop.core.perception.floor_height import FloorHeightConfig
 from tablis_teleop.core.stages.floor import FloorStage
@@ -79,7 +79,7 @@ FLOOR_TOPIC = "/slave/floor_heights"
 class FloorHeightDetectorConfig:
     """Parameters of the floor_height_detector node."""
 
-    robot: str = param("talos", "robot YAML: config/robots/<name>.yaml or a path")
+    robot: str = param(DEFAULT_ROBOT, "robot YAML: config/robots/<name>.yaml or a path")
     control_period_s: float = param(0.002, "nominal sensor period (s)", lo=0.0005, hi=0.05)
     only_in_unknown_terrain: bool = param(
         False, "report detections only while /teleop/mode has UNKNOWN_TERRAIN on"

@@ -49,7 +49,7 @@ from tablis_teleop.core.config import param
 from tablis_teleop.core.errors import InputRejected
 from tablis_teleop.core.kinematics.dual_arm import DualArmConfig
 from tablis_teleop.core.kinematics.pipeline import PipelineConfig
-from tablis_teleop.core.kinematics.robot_model import load_robot
+from tablis_teleop.core.kinematics.robot_model import DEFAULT_ROBOT, load_robot
 from tablis_teleop.core.kinematics.smoother import SmootherConfig
 from tablis_teleop.core.kinematics.whole_body_ik import IkConfig
 from tablis_teleop.core.lockstep import Cycle, Exact, Inbox, Latest
@@ -76,7 +76,7 @@ STATE_TOPIC = "/slave/ik_state"
 class IkSmootherNodeConfig:
     """Parameters of the ik_smoother node."""
 
-    robot: str = param("talos", "robot YAML: config/robots/<name>.yaml or a path")
+    robot: str = param(DEFAULT_ROBOT, "robot YAML: config/robots/<name>.yaml or a path")
     rate_hz: float = param(500.0, "nominal control rate (Hz)", lo=10.0, hi=2000.0)
     iterations_per_cycle: int = param(1, "LM iterations per cycle", lo=1, hi=50)
     smoother_rule: str = param("thesis", "spline duration rule", choices=("thesis", "peak_limited"))

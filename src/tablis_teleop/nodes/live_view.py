@@ -75,6 +75,7 @@ from tablis_interfaces.msg import (
 from tablis_teleop.conversions import ns_from_time
 from tablis_teleop.core.config import param
 from tablis_teleop.core.errors import ConfigError, InputRejected
+from tablis_teleop.core.kinematics.robot_names import DEFAULT_ROBOT
 from tablis_teleop.core.view import DEFAULT_PORT, SERVE_HOST
 from tablis_teleop.core.view.link_poses import LinkPoses, LinkPoseSolver
 from tablis_teleop.core.view.meshes import load_visuals, mesh_parts
@@ -114,7 +115,7 @@ class LiveViewConfig:
         DEFAULT_PORT, "WebSocket port on 127.0.0.1 (0 = any free port)", lo=0, hi=65535
     )
     rate_hz: float = param(20.0, "ticks per second of wall time", lo=0.5, hi=100.0)
-    robot: str = param("talos", "slave robot (config/robots/NAME.yaml)")
+    robot: str = param(DEFAULT_ROBOT, "slave robot (config/robots/NAME.yaml)")
     show_master: bool = param(False, "draw TABLIS from /master/joint_states and /master/state")
     master_description: str = param("", "TABLIS description YAML ('' = sim/tablis/tablis.yaml)")
     master_offset_m: tuple[float, ...] = param(

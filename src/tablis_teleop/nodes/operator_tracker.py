@@ -70,7 +70,7 @@ from tablis_interfaces.srv import SetTeleopMode
 
 from tablis_teleop.conversions import append_stage, header, ns_from_time
 from tablis_teleop.core.config import param
-from tablis_teleop.core.kinematics.robot_model import load_robot
+from tablis_teleop.core.kinematics.robot_model import DEFAULT_ROBOT, load_robot
 from tablis_teleop.core.kinematics.whole_body_ik import targets_from_posture
 from tablis_teleop.core.lockstep import Cycle, Exact, Inbox, Latest
 from tablis_teleop.core.network.profiles import Direction
@@ -119,7 +119,7 @@ class OperatorTrackerNodeConfig:
     replay_file: str = param("", "CSV / MCAP tracker recording or bag directory (source replay)")
     replay_speed: float = param(1.0, "replay speed factor", lo=0.01, hi=100.0)
     replay_topic: str = param("", "MCAP topic to replay ('' = the only tracker channel)")
-    robot: str = param("talos", "robot YAML: config/robots/<name>.yaml or a path")
+    robot: str = param(DEFAULT_ROBOT, "robot YAML: config/robots/<name>.yaml or a path")
     rate_hz: float = param(500.0, "control rate (Hz)", lo=1.0, hi=2000.0)
     status_rate_hz: float = param(10.0, "status publish rate (Hz)", lo=0.1, hi=100.0)
     master_state_period_s: float = param(

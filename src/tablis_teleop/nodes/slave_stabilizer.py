@@ -66,7 +66,7 @@ from tablis_interfaces.msg import (
 
 from tablis_teleop.conversions import append_stage, ns_from_time, time_from_ns, trace_to_msg
 from tablis_teleop.core.config import param
-from tablis_teleop.core.kinematics.robot_model import load_robot
+from tablis_teleop.core.kinematics.robot_model import DEFAULT_ROBOT, load_robot
 from tablis_teleop.core.lockstep import Cycle, Exact, Inbox, Latest
 from tablis_teleop.core.stabilizer.command_guard import CommandGuardConfig
 from tablis_teleop.core.stabilizer.stabilizer import StabilizerConfig
@@ -96,7 +96,7 @@ FLOOR_TOPIC = "/slave/floor_heights"
 class SlaveStabilizerConfig:
     """Parameters of the slave_stabilizer node."""
 
-    robot: str = param("talos", "robot YAML: config/robots/<name>.yaml or a path")
+    robot: str = param(DEFAULT_ROBOT, "robot YAML: config/robots/<name>.yaml or a path")
     control_period_s: float = param(0.002, "sensor period (s)", lo=0.0005, hi=0.05)
     use_floor_heights: bool = param(False, "take /slave/floor_heights of each cycle")
     stabilizer: StabilizerConfig = field(default_factory=StabilizerConfig)

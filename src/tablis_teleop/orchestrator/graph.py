@@ -5,7 +5,7 @@ A graph YAML (``config/graphs/<name>.yaml``)::
     name: delay_probe
     description: free text
     clock: realtime            # realtime | lockstep (nodes get use_sim_time)
-    robot: talos               # default robot parameter layer (--robot overrides)
+    robot: g1                  # optional: its robot (--robot overrides; default talos)
     duration_s: 0              # default run length; 0 = until Ctrl-C
     hosts:                     # optional; without it everything runs on loopback
       master: {address: 10.231.0.1/24, clock_topic: /master/clock}

@@ -97,9 +97,8 @@ def live_view_spec(graph: Graph, port: int, only_host: str | None = None) -> Nod
     port = port or free_port()
     host = only_host or LOCAL_HOST
     here = [n for n in graph.nodes if n.host == host] if graph.multi_host else list(graph.nodes)
-    slave = next((n for n in here if n.executable == HUMANOID_SIM_MODULE), None)
-    robot = str(slave.params.get("robot", "talos")) if slave is not None else "talos"
-    params: dict[str, object] = {"port": port, "robot": robot}
+    # Its robot comes with the run's robot layer (orchestrator.params.robot_values).
+    params: dict[str, object] = {"port": port}
     master = next((n for n in here if n.executable == TABLIS_SIM_MODULE), None)
     if master is not None:
         params["show_master"] = True

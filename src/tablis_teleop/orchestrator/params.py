@@ -31,16 +31,16 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import yaml
 
 from tablis_teleop.core.config import config_from_mapping
 from tablis_teleop.core.errors import ConfigError
-from tablis_teleop.core.kinematics.robot_model import load_robot_config
+from tablis_teleop.core.kinematics.robot_model import load_robot_config, sole_box_m
+from tablis_teleop.core.kinematics.robot_names import ROBOT_CONFIG_DIR, described_robots
 from tablis_teleop.orchestrator.graph import CONFIG_DIR, Graph, NodeSpec, load_yaml
 
 ROBOT_LAYER_DIR = CONFIG_DIR / "params" / "robots"
-ROBOT_DESCRIPTION_DIR = CONFIG_DIR / "robots"
+ROBOT_DESCRIPTION_DIR = ROBOT_CONFIG_DIR
 _SOLE_KEYS = ("sole_x_min_m", "sole_x_max_m", "sole_y_min_m", "sole_y_max_m")
 
 
@@ -56,7 +56,7 @@ def robot_layer_path(robot: str, source: str = "command line") -> Path | None:
         or robot.startswith(".")
         or not (ROBOT_DESCRIPTION_DIR / f"{robot}.yaml").is_file()
     ):
-        described = ", ".join(sorted(p.stem for p in ROBOT_DESCRIPTION_DIR.glob("*.yaml")))
+        described = ", ".join(described_robots())
         key = "--robot" if source == "command line" else "robot"
         reason = f"no robot description {robot}.yaml in config/robots/ (robots: {described})"
         raise ConfigError(source, key, robot, reason)
@@ -82,11 +82,8 @@ def robot_values(robot: str, cls: type | None) -> dict[str, Any]:
     if isinstance(balance_type, type) and dataclasses.is_dataclass(balance_type):
         names = {f.name for f in dataclasses.fields(balance_type)}
         if set(_SOLE_KEYS) <= names:
-            description = load_robot_config(ROBOT_DESCRIPTION_DIR / f"{robot}.yaml")
-            sole = np.asarray(description.sole_polygons_m.right_foot, dtype=float)
-            lo, hi = sole.min(axis=0), sole.max(axis=0)
-            values = (lo[0], hi[0], lo[1], hi[1])
-            out |= {f"balance.{k}": float(v) for k, v in zip(_SOLE_KEYS, values, strict=True)}
+            values = sole_box_m(load_robot_config(ROBOT_DESCRIPTION_DIR / f"{robot}.yaml"))
+            out |= {f"balance.{k}": v for k, v in zip(_SOLE_KEYS, values, strict=True)}
     return out
 
 

@@ -56,6 +56,7 @@ from typing import Any
 import yaml
 
 from tablis_teleop.core.errors import ConfigError, TeleopError
+from tablis_teleop.core.kinematics.robot_names import DEFAULT_ROBOT
 from tablis_teleop.core.network.profiles import LinkProfile, ideal_profile, load_profile
 from tablis_teleop.orchestrator.faults import Fault, FaultInjector, check_fault_nodes, parse_fault
 from tablis_teleop.orchestrator.graph import (
@@ -146,6 +147,11 @@ class Plan:
     faults: list[Fault] = field(default_factory=list)
 
     @property
+    def robot(self) -> str:
+        """The humanoid of the run: ``--robot``, else the graph's, else the default one."""
+        return self.options.robot or self.graph.robot or DEFAULT_ROBOT
+
+    @property
     def duration_s(self) -> float:
         """Run length (0: until Ctrl-C)."""
         return (
@@ -173,7 +179,7 @@ class Plan:
             "domain_id": self.domain_id, "run_dir": str(self.run_dir),
             "record": str(self.options.record) if self.options.record else None,
             "only_host": self.options.only_host,
-            "robot": self.options.robot or self.graph.robot, "scenario": self.options.scenario,
+            "robot": self.robot, "scenario": self.options.scenario,
             "hosts": hosts, "link": link,
             "link_key": str(self.key_path) if self.key_path else None,
             "faults": [f.spec for f in self.faults],
@@ -353,7 +359,7 @@ def make_plan(options: RunOptions) -> Plan:
     for node in graph.nodes:
         if node.host not in hosts_here:
             continue
-        robot = options.robot or graph.robot
+        robot = plan.robot
         run_values = link_values(config_class(node), link_time, profile_path, options.seed)
         if node.executable == GATEWAY_MODULE:
             run_values = {**run_values, "key_file": str(key_path)}
@@ -369,7 +375,7 @@ def make_plan(options: RunOptions) -> Plan:
             node.namespace,
         ))  # fmt: skip
     if live_view is not None:  # a viewer: after the graph's nodes, no outputs awaited
-        params = resolve_params(graph, live_view, options.robot or graph.robot, options.scenario,
+        params = resolve_params(graph, live_view, plan.robot, options.scenario,
                                 options.sets)  # fmt: skip
         plan.nodes.append(ProcessPlan(
             live_view.name, live_view.host, live_view.executable, live_view.fqn, params,

@@ -40,6 +40,8 @@ from numpy.typing import NDArray
 
 from tablis_teleop.core.config import config_from_mapping, require
 from tablis_teleop.core.errors import ConfigError
+from tablis_teleop.core.kinematics.robot_names import DEFAULT_ROBOT as DEFAULT_ROBOT  # re-export
+from tablis_teleop.core.kinematics.robot_names import ROBOT_CONFIG_DIR
 
 Vec = NDArray[np.float64]
 
@@ -56,7 +58,6 @@ FEET = ("left_foot", "right_foot")
 
 #: Repository root (``config/``, ``src/``), for URDF paths relative to it.
 REPO_ROOT = Path(__file__).resolve().parents[4]
-ROBOT_CONFIG_DIR = REPO_ROOT / "config" / "robots"
 
 
 def example_robot_data_share_dir() -> Path:
@@ -501,6 +502,17 @@ def _resolve_urdf(urdf: str, yaml_path: Path, share_dir: Path | None) -> Path | 
                 candidates.append(share_dir / path)
             candidates += [REPO_ROOT / path, yaml_path.parent / path]
     return next((c for c in candidates if c.is_file()), None)
+
+
+def sole_box_m(config: RobotConfig) -> tuple[float, float, float, float]:
+    """The right sole polygon's bounding box in its sole frame: x min, x max, y min, y max (m).
+
+    What a rectangle-sole consumer (the balance assist) takes from the
+    description; the left sole is its mirror image.
+    """
+    sole = np.asarray(config.sole_polygons_m.right_foot, dtype=float)
+    lo, hi = sole.min(axis=0), sole.max(axis=0)
+    return float(lo[0]), float(hi[0]), float(lo[1]), float(hi[1])
 
 
 def resolve_robot_yaml(name_or_path: str | Path) -> Path:
