@@ -25,8 +25,8 @@ nodes:
     # Restarted (as balance_assist and floor_height_detector), it rejoins the chain
     # at the stamp it is asked for: SIGKILLed mid-walk, the robot's joint targets
     # stay within 1e-3 rad of the unfaulted walk (teleop bench faults). The sims,
-    # the stabilizer, the tracker and teleop_mode are not restarted: a new sim is
-    # a new world at t = 0; the others' state (integrators, sync, mode) is lost.
+    # the stabilizer and the tracker are not restarted: a new sim is a new world at
+    # t = 0; the others' state (integrators, sync) would be lost.
     restart: {policy: on-failure, max_restarts: 3, backoff_s: 0.5}
   - name: balance_assist
     executable: tablis_teleop.nodes.balance_assist
@@ -41,6 +41,8 @@ nodes:
     executable: tablis_teleop.nodes.teleop_mode
     # (no readiness output: /teleop/mode is latched, published once at start)
     params: {initial_state: SYNC, balance_node: balance_assist}
+    # Restarted, it resumes the mode it kept in the run's state/ (an ESTOP stays one).
+    restart: {policy: on-failure, max_restarts: 3, backoff_s: 0.5}
   - name: operator_tracker
     executable: tablis_teleop.nodes.operator_tracker
     params: {source: tablis}

@@ -97,6 +97,8 @@ nodes:
     host: slave
     # (no readiness output: /teleop/mode is latched, published once at start)
     params: {initial_state: SYNC, balance_node: balance_assist}
+    # Restarted, it resumes the mode it kept in the run's state/ (an ESTOP stays one).
+    restart: {policy: on-failure, max_restarts: 3, backoff_s: 0.5}
   - name: operator_tracker
     executable: tablis_teleop.nodes.operator_tracker
     host: slave

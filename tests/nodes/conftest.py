@@ -52,6 +52,12 @@ class RosHarness:
         self._nodes.append(node)
         return node
 
+    def remove(self, node: Node) -> None:
+        """Stop spinning ``node`` and destroy it (as a crash would end the process' node)."""
+        self.executor.remove_node(node)
+        self._nodes.remove(node)
+        node.destroy_node()
+
     def publisher(self, msg_type: type, topic: str, qos: QoSProfile = RELIABLE_QOS) -> Any:
         """A publisher on the probe node."""
         return self.probe.create_publisher(msg_type, topic, qos)

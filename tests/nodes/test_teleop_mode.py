@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import time
 
 import pytest
@@ -185,3 +186,44 @@ def test_bad_parameters_fail_at_start(ros, bad):
 
     with pytest.raises(ConfigError):
         ros.add(TeleopModeNode, parameter_overrides=[Parameter(bad[0], value=bad[1])])
+
+
+def _restart(ros, node, **params):
+    """Destroy ``node`` (as a crash would end it) and start a new one with ``params``."""
+    ros.remove(node)
+    return setup(ros, **params)
+
+
+def test_a_restart_resumes_the_kept_mode_an_estop_stays_one(ros, tmp_path):
+    kept = tmp_path / "state" / "teleop_mode.json"
+    node, client, _, _ = setup(ros, balance_node="", state_file=str(kept))
+    assert json.loads(kept.read_text())["state"] == "SYNC"  # kept from the start
+    assert call(ros, client, R.ESTOP).accepted
+    assert json.loads(kept.read_text())["state"] == "ESTOP"
+    node, client, modes, _ = _restart(ros, node, balance_node="", state_file=str(kept))
+    assert ros.spin_until(lambda: modes and modes[-1].reason.startswith("restored"), 3.0)
+    assert modes[-1].state == TeleopMode.ESTOP and modes[-1].reason == "restored ESTOP (restart)"
+    refused = call(ros, client, R.SYNC)  # leaving ESTOP still needs HOLD or IDLE first
+    assert not refused.accepted and refused.active_mode == TeleopMode.ESTOP
+    assert call(ros, client, R.HOLD).accepted and call(ros, client, R.SYNC).accepted
+    assert json.loads(kept.read_text())["state"] == "SYNC"
+
+
+def test_an_unreadable_kept_mode_restores_estop(ros, tmp_path):
+    kept = tmp_path / "teleop_mode.json"
+    kept.write_text('{"state": "SY')  # cut off mid-write (a crash of an older writer)
+    node, _client, modes, _ = setup(ros, balance_node="", state_file=str(kept))
+    assert ros.spin_until(lambda: modes, timeout_s=3.0)
+    assert modes[-1].state == TeleopMode.ESTOP
+    assert modes[-1].reason == "restored ESTOP (kept mode unreadable)"
+    assert json.loads(kept.read_text())["state"] == "ESTOP"  # and kept as such
+    assert node.keep_failures == 0
+
+
+def test_a_mode_that_cannot_be_kept_still_changes_and_is_counted(ros, tmp_path):
+    blocker = tmp_path / "not_a_dir"
+    blocker.write_text("")
+    node, client, _modes, _ = setup(ros, balance_node="", state_file=str(blocker / "m.json"))
+    assert node.keep_failures == 1  # at start
+    assert call(ros, client, R.HOLD).accepted and node.machine.status.state.name == "HOLD"
+    assert node.keep_failures == 2

@@ -22,6 +22,11 @@ above ``hand_load_threshold_n``) the dual-arm option may not be switched off
 and IDLE (which drops it) is refused; when the hand loads are unknown (no
 recent sensor sample) the same requests are refused too, since it is unknown
 whether they are safe.
+
+Across a restart (:func:`status_to_mapping`, :func:`status_from_mapping`):
+the mode is kept as a small mapping, so a restarted mode manager resumes the
+state it was in (an ESTOP stays an ESTOP); a kept mapping that cannot be read
+restores ESTOP, since the state before the restart is then unknown.
 """
 
 from __future__ import annotations
@@ -32,6 +37,7 @@ from enum import IntEnum
 import numpy as np
 
 from tablis_teleop.core.config import param
+from tablis_teleop.core.errors import ConfigError
 from tablis_teleop.core.types import TeleopState
 
 
@@ -83,6 +89,37 @@ class ModeDecision:
     reason: str  # refusal reason, or a description of the accepted change
     status: ModeStatus
     changed: bool  # accepted and the status differs from before
+
+
+def status_to_mapping(status: ModeStatus) -> dict[str, object]:
+    """The status as plain values (what a restart reads back with :func:`status_from_mapping`)."""
+    return {"state": status.state.name, "dual_arm": bool(status.dual_arm),
+            "unknown_terrain": bool(status.unknown_terrain)}  # fmt: skip
+
+
+def status_from_mapping(data: object, source: str) -> ModeStatus:
+    """The status :func:`status_to_mapping` wrote.
+
+    Raises:
+        ConfigError: not a mapping of exactly those keys, an unknown state, a
+            non-boolean option, or an option on outside SYNC (``source`` names
+            the file).
+
+    """
+    keys = {"state", "dual_arm", "unknown_terrain"}
+    if not isinstance(data, dict) or set(data) != keys:
+        found = sorted(data) if isinstance(data, dict) else data
+        raise ConfigError(source, "<root>", found, f"expected exactly the keys {sorted(keys)}")
+    if data["state"] not in TeleopState.__members__:
+        raise ConfigError(source, "state", data["state"],
+                          f"not one of {list(TeleopState.__members__)}")  # fmt: skip
+    for key in ("dual_arm", "unknown_terrain"):
+        if not isinstance(data[key], bool):
+            raise ConfigError(source, key, data[key], "expected true or false")
+    status = ModeStatus(TeleopState[data["state"]], data["dual_arm"], data["unknown_terrain"])
+    if status.state != TeleopState.SYNC and (status.dual_arm or status.unknown_terrain):
+        raise ConfigError(source, "state", data["state"], "options are on only in SYNC")
+    return status
 
 
 def hand_loads_n(left_hand_force_world_n: object, right_hand_force_world_n: object) -> np.ndarray:

@@ -31,9 +31,18 @@ callback group; a request waits while an earlier one waits for balance_assist,
 whose answer arrives on the default group).
 
 Parameters: initial_state (IDLE | SYNC | HOLD; default SYNC, since the
-current graphs follow the operator from the start), sensor_timeout_s,
+current graphs follow the operator from the start), state_file, sensor_timeout_s,
 balance_node (empty: no balance_assist to configure), parameter_timeout_s,
 modes.hand_load_threshold_n.
+
+Restart: with ``state_file`` (the orchestrator gives one in the run
+directory) the mode is written there (atomically) at start and after every
+accepted change, and a node that starts and finds the file resumes that mode
+instead of ``initial_state`` (a mode manager killed in ESTOP comes back in
+ESTOP; its published reason says "restored"). A file that cannot be read or
+holds no valid mode restores ESTOP, logged as an error: the state before the
+restart is unknown. The options are restored as they were; the balance_node's
+``unknown_terrain`` parameter is not set again (that node kept it).
 
 Cost: the node acts on requests, so it does not take the 500 Hz sensor
 stream (or, in lockstep, /clock) per sample: both are
@@ -49,7 +58,10 @@ TeleopMode.refused_requests); non-finite hand forces count as unknown loads.
 
 from __future__ import annotations
 
+import json
+import os
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
@@ -65,7 +77,16 @@ from tablis_interfaces.srv import SetTeleopMode
 from tablis_teleop.conversions import ns_from_time, to_msg
 from tablis_teleop.core import types as ct
 from tablis_teleop.core.config import param
-from tablis_teleop.core.modes import ModeConfig, ModeDecision, ModeMachine, ModeStatus, hand_loads_n
+from tablis_teleop.core.errors import TeleopError
+from tablis_teleop.core.modes import (
+    ModeConfig,
+    ModeDecision,
+    ModeMachine,
+    ModeStatus,
+    hand_loads_n,
+    status_from_mapping,
+    status_to_mapping,
+)
 from tablis_teleop.nodes.base import run_node
 from tablis_teleop.nodes.lockstep import is_lockstep, release_sim_clock
 from tablis_teleop.nodes.on_demand import OnDemandReader, helper_node
@@ -86,6 +107,7 @@ class TeleopModeConfig:
     """Parameters of the teleop_mode node."""
 
     initial_state: str = param("SYNC", "state at start", choices=("IDLE", "SYNC", "HOLD"))
+    state_file: str = param("", "the mode is kept here across a restart ('' = nowhere)")
     sensor_timeout_s: float = param(0.5, "hand loads unknown after this (node time, s)",
                                     lo=0.001, hi=60.0)  # fmt: skip
     balance_node: str = param("balance_assist", "node whose unknown_terrain is set ('' = none)")
@@ -104,8 +126,10 @@ class TeleopModeNode(Node):
         super().__init__("teleop_mode", **kwargs)
         self.config = declare_params(self, TeleopModeConfig).config
         c = self.config
-        self.machine = ModeMachine(c.modes, ModeStatus(ct.TeleopState[c.initial_state]))
+        status, start_reason = self._start_status()
+        self.machine = ModeMachine(c.modes, status)
         self.accepted_changes = 0
+        self.keep_failures = 0  # state_file writes that failed
         self.refused_requests = 0
         # On-demand readers (module doc): rclpy's /clock subscription goes.
         self.lockstep = is_lockstep(self)
@@ -120,8 +144,39 @@ class TeleopModeNode(Node):
         self._pub = self.create_publisher(TeleopMode, MODE_TOPIC, MODE_QOS)
         self.create_service(SetTeleopMode, SET_MODE_SERVICE, self._on_set_mode,
                             callback_group=MutuallyExclusiveCallbackGroup())  # fmt: skip
-        self._publish(f"start in {c.initial_state}", refused=False)
-        self.get_logger().info(f"mode {c.initial_state}; balance node {c.balance_node or '-'}")
+        self._keep()
+        self._publish(start_reason, refused=False)
+        self.get_logger().info(f"{start_reason}; balance node {c.balance_node or '-'}")
+
+    # ------------------------------------------------------------------ restart
+    def _start_status(self) -> tuple[ModeStatus, str]:
+        """The kept mode if the state file exists (a restart), else ``initial_state``."""
+        c = self.config
+        path = Path(c.state_file) if c.state_file else None
+        if path is None or not path.exists():
+            return ModeStatus(ct.TeleopState[c.initial_state]), f"start in {c.initial_state}"
+        try:
+            status = status_from_mapping(json.loads(path.read_text(encoding="utf-8")), str(path))
+        except (OSError, ValueError, TeleopError) as exc:
+            self.get_logger().error(f"kept mode unreadable ({exc}): ESTOP until asked otherwise")
+            return ModeStatus(ct.TeleopState.ESTOP), "restored ESTOP (kept mode unreadable)"
+        return status, f"restored {status.state.name} (restart)"
+
+    def _keep(self) -> None:
+        """Write the mode to ``state_file`` (a temporary file renamed over it)."""
+        if not self.config.state_file:
+            return
+        path = Path(self.config.state_file)
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            tmp = path.with_name(path.name + ".tmp")
+            tmp.write_text(json.dumps(status_to_mapping(self.machine.status)), encoding="utf-8")
+            os.replace(tmp, path)
+        except OSError as exc:
+            # The mode itself still changes; only a restart would not find it.
+            self.keep_failures += 1
+            self.get_logger().error(f"cannot keep the mode in {path}: {exc} "
+                                    f"({self.keep_failures} failures)")  # fmt: skip
 
     # ------------------------------------------------------------------ input
     def now_ns(self) -> int:
@@ -150,6 +205,8 @@ class TeleopModeNode(Node):
         if decision.accepted:
             self.machine.status = decision.status
             self.accepted_changes += int(decision.changed)
+            if decision.changed:
+                self._keep()
         else:
             self.refused_requests += 1
             self.get_logger().warning(f"mode request refused: {decision.reason}")

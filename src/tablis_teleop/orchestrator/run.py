@@ -82,6 +82,7 @@ from tablis_teleop.orchestrator.supervisor import LogSink, ManagedProcess, stop_
 MONITOR_MODULE = "tablis_teleop.nodes.graph_monitor"
 GATEWAY_MODULE = "tablis_teleop.nodes.link_gateway"
 RUN_KEY_NAME = "link.key"  # the per-run key of an emulated two-host run without --key
+RUN_STATE_DIR = "state"  # what restarted nodes read back (state_values)
 # Environment variables that could widen discovery or change the middleware.
 _SCRUBBED_ENV = ("ROS_STATIC_PEERS", "ROS_LOCALHOST_ONLY", "RMW_IMPLEMENTATION",
                  "FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE",
@@ -214,6 +215,30 @@ def link_values(cls: type | None, link_time: str, profile_path: Path | None,
     if link_time == "sim" and "pace_clock_topic" in names:
         out["pace_clock_topic"] = ""  # the link's lookahead paces the two sims
     return out
+
+
+def state_values(cls: type | None, run_dir: Path, name: str) -> dict[str, Any]:
+    """A node that keeps state across its restarts (a ``state_file`` field) keeps it here.
+
+    ``RUN_STATE_DIR`` of the run directory, emptied when the run starts, so
+    only a restart within the run finds a file.
+    """
+    names = {f.name for f in dataclasses.fields(cls)} if cls is not None else set()
+    return (
+        {"state_file": str(run_dir / RUN_STATE_DIR / f"{name}.json")}
+        if "state_file" in names
+        else {}
+    )
+
+
+def prepare_run_dir(run_dir: Path) -> None:
+    """Create the run directory; a reused one loses the kept state of its last run.
+
+    So a node finds a state file (:func:`state_values`) only after a restart
+    within this run, never a mode left by an earlier one.
+    """
+    run_dir.mkdir(parents=True, exist_ok=True)
+    shutil.rmtree(run_dir / RUN_STATE_DIR, ignore_errors=True)
 
 
 def _plan_env_keys(p: ProcessPlan) -> set[str]:
@@ -363,6 +388,7 @@ def make_plan(options: RunOptions) -> Plan:
         run_values = link_values(config_class(node), link_time, profile_path, options.seed)
         if node.executable == GATEWAY_MODULE:
             run_values = {**run_values, "key_file": str(key_path)}
+        run_values |= state_values(config_class(node), run_dir, node.name)
         params = resolve_params(graph, node, robot, options.scenario, options.sets, run_values)
         env = dict(base_env) | dict(node.env)
         env["_GRAPH_ENV_KEYS"] = ",".join(node.env)
@@ -463,7 +489,7 @@ class _Stop(Exception):
 def execute(plan: Plan, stream: Any = None) -> int:
     """Run ``plan`` (see module docstring); returns the exit code."""
     sink = LogSink(plan.run_dir / "logs", stream, verbose=plan.options.verbose)
-    plan.run_dir.mkdir(parents=True, exist_ok=True)
+    prepare_run_dir(plan.run_dir)
     (plan.run_dir / "plan.yaml").write_text(yaml.safe_dump(plan.to_dict(), sort_keys=False))
     if plan.key_path is not None:
         if plan.key_fingerprint is None:

@@ -7,12 +7,15 @@ import itertools
 import numpy as np
 import pytest
 
+from tablis_teleop.core.errors import ConfigError
 from tablis_teleop.core.modes import (
     ModeConfig,
     ModeMachine,
     ModeRequest,
     ModeStatus,
     hand_loads_n,
+    status_from_mapping,
+    status_to_mapping,
 )
 from tablis_teleop.core.types import TeleopState
 
@@ -139,3 +142,27 @@ def test_decide_does_not_apply():
 def test_hand_loads_from_world_forces():
     loads = hand_loads_n([1.0, 0.0, -12.0], [0.0, 2.0, 5.0])
     np.testing.assert_array_equal(loads, [12.0, 0.0])
+
+
+@pytest.mark.parametrize("status", [ModeStatus(S.ESTOP), ModeStatus(S.HOLD), ModeStatus(S.IDLE),
+                                    ModeStatus(S.SYNC, dual_arm=True, unknown_terrain=True)])  # fmt: skip
+def test_a_kept_status_reads_back_the_same(status):
+    assert status_from_mapping(status_to_mapping(status), "kept.json") == status
+
+
+@pytest.mark.parametrize(
+    ("data", "key"),
+    [
+        ([], "<root>"),
+        ({"state": "ESTOP", "dual_arm": False}, "<root>"),
+        ({"state": "ESTOP", "dual_arm": False, "unknown_terrain": False, "x": 1}, "<root>"),
+        ({"state": "RUN", "dual_arm": False, "unknown_terrain": False}, "state"),
+        ({"state": "SYNC", "dual_arm": "yes", "unknown_terrain": False}, "dual_arm"),
+        ({"state": "SYNC", "dual_arm": False, "unknown_terrain": 1}, "unknown_terrain"),
+        ({"state": "HOLD", "dual_arm": True, "unknown_terrain": False}, "state"),
+    ],
+)
+def test_a_kept_status_that_is_not_one_is_an_error_naming_the_key(data, key):
+    with pytest.raises(ConfigError) as error:
+        status_from_mapping(data, "kept.json")
+    assert (error.value.source, error.value.key) == ("kept.json", key)

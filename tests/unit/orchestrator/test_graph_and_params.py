@@ -10,7 +10,14 @@ from tablis_teleop.core.kinematics.robot_model import load_robot
 from tablis_teleop.link_key import write_new_key
 from tablis_teleop.orchestrator.graph import available_graphs, load_graph
 from tablis_teleop.orchestrator.params import parse_set, resolve_params
-from tablis_teleop.orchestrator.run import GATEWAY_MODULE, RUN_KEY_NAME, RunOptions, make_plan
+from tablis_teleop.orchestrator.run import (
+    GATEWAY_MODULE,
+    RUN_KEY_NAME,
+    RUN_STATE_DIR,
+    RunOptions,
+    make_plan,
+    prepare_run_dir,
+)
 
 PROBER = "tablis_teleop.nodes.delay_prober"
 
@@ -358,3 +365,22 @@ def test_talos_keeps_its_tuned_values_and_its_sole_rectangle():
     assert (assist["balance.sole_x_min_m"], assist["balance.sole_x_max_m"]) == (-0.105, 0.105)
     assert (assist["balance.sole_y_min_m"], assist["balance.sole_y_max_m"]) == (-0.065, 0.065)
     assert assist["balance.safe_inset_outer_m"] == 0.04  # config/params/robots/talos.yaml
+
+
+def test_the_mode_manager_keeps_its_mode_in_the_run_directory(tmp_path):
+    plan = make_plan(RunOptions(graph="bilateral_local", run_dir=tmp_path / "run"))
+    kept = {p.name: p.params["state_file"] for p in plan.nodes if "state_file" in p.params}
+    assert kept == {"teleop_mode": str(tmp_path / "run" / RUN_STATE_DIR / "teleop_mode.json")}
+    (mode,) = [n for n in plan.graph.nodes if n.name == "teleop_mode"]
+    assert mode.restart.policy == "on-failure"  # restarted, it reads the file back
+
+
+def test_a_reused_run_directory_loses_the_last_runs_kept_modes(tmp_path):
+    stale = tmp_path / RUN_STATE_DIR / "teleop_mode.json"
+    stale.parent.mkdir(parents=True)
+    stale.write_text('{"state": "ESTOP", "dual_arm": false, "unknown_terrain": false}')
+    (tmp_path / "plan.yaml").write_text("kept")
+    prepare_run_dir(tmp_path)
+    assert not stale.exists() and (tmp_path / "plan.yaml").is_file()
+    prepare_run_dir(tmp_path / "new")  # and a new one is made
+    assert (tmp_path / "new").is_dir()
