@@ -141,6 +141,7 @@ def test_killed_stages_rejoin_where_they_left_off(tmp_path, first_runs):
     dev = deviation(*(command_stream(b, "/slave/joint_command")[0] for b in (a, c)), first_ns)
     assert dev["max_difference"] <= 0.01, dev
     # The restarted mode manager resumed the mode it kept (SYNC), it did not start afresh.
+    # (The recorder may join after the first node's start message: only the last is sure.)
     modes = [m for _h, _t, _s, m in read_topics(c, ("/teleop/mode",))]
-    assert [m.reason for m in modes] == ["start in SYNC", "restored SYNC (restart)"], modes
+    assert modes and modes[-1].reason == "restored SYNC (restart)", [m.reason for m in modes]
     assert all(m.state == TeleopMode.SYNC for m in modes)
