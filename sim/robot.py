@@ -52,8 +52,8 @@ import pinocchio as pin
 from tablis_teleop.core.config import param, require
 from tablis_teleop.core.errors import ConfigError
 from tablis_teleop.core.kinematics.robot_model import FEET, RobotModel
+from tablis_teleop.paths import REPO_ROOT
 
-REPO_ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_CACHE_DIR = REPO_ROOT / "build" / "sim_cache"
 SOLE_COLLISIONS = ("box", "urdf")
 

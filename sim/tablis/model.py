@@ -53,8 +53,8 @@ from tablis_teleop.core.haptics.controller import JointThermal
 from tablis_teleop.core.haptics.model import MasterModel
 from tablis_teleop.core.haptics.thermal import MOTOR_THERMAL
 from tablis_teleop.core.types import LIMBS
+from tablis_teleop.paths import REPO_ROOT
 
-REPO_ROOT = Path(__file__).resolve().parents[2]
 DEFAULT_DESCRIPTION = Path(__file__).resolve().parent / "tablis.yaml"
 DEFAULT_CACHE_DIR = REPO_ROOT / "build" / "tablis"
 

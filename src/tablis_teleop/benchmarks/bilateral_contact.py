@@ -36,8 +36,8 @@ import numpy as np
 
 from tablis_teleop.analysis.metrics import band_energy, decay_time_s
 from tablis_teleop.analysis.recording import load_recording
+from tablis_teleop.paths import TELEOP
 
-TELEOP = Path(__file__).resolve().parents[3] / "bringup_scripts" / "teleop"
 # Sim seconds after the graph is ready: the tracker's 1 s countdown and 0.5 s
 # blend, the operator's press from 3.5 s of master time (+0.5 s rest, 0.6 s
 # down, 3 s hold): the grips are back up before the end.

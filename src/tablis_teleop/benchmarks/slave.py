@@ -31,7 +31,6 @@ import subprocess
 import sys
 import time
 from collections.abc import Sequence
-from pathlib import Path
 
 import numpy as np
 
@@ -40,8 +39,8 @@ from sim.scenarios import SlaveLoop, push_threshold, run_scenario
 from sim.world import HumanoidWorld, WorldConfig
 from tablis_teleop.core.kinematics.robot_model import DEFAULT_ROBOT
 from tablis_teleop.core.stabilizer.stabilizer import StabilizerConfig
+from tablis_teleop.paths import TELEOP
 
-REPO = Path(__file__).resolve().parents[3]
 ON = StabilizerConfig()
 OFF = StabilizerConfig(enabled=False)
 
@@ -59,7 +58,7 @@ def _sim_alone(seconds: float, world_config: WorldConfig) -> float:
 
 
 def _graph_rtf(seconds: float, robot: str) -> str:
-    teleop = REPO / "bringup_scripts" / "teleop"
+    teleop = TELEOP
     result = subprocess.run(
         [str(teleop), "run", "--graph", "slave_sim", "--robot", robot,
          "--duration", f"{seconds:g}"],

@@ -39,8 +39,8 @@ from tablis_teleop.core.kinematics.robot_model import (
     resolve_robot_yaml,
     sole_box_m,
 )
+from tablis_teleop.paths import TELEOP
 
-TELEOP = Path(__file__).resolve().parents[3] / "bringup_scripts" / "teleop"
 STEP_HEIGHT_M = 0.07
 SIM_S = "18"
 STEP_X_M = 0.48  # centre of the 0.5 m deep step: its front edge at x = 0.23 m

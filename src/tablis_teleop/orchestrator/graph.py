@@ -47,9 +47,8 @@ from typing import Any
 import yaml
 
 from tablis_teleop.core.errors import ConfigError
+from tablis_teleop.paths import CONFIG_DIR, REPO_ROOT
 
-REPO_ROOT = Path(__file__).resolve().parents[3]
-CONFIG_DIR = REPO_ROOT / "config"
 LOCAL_HOST = "local"
 CLOCK_TOPIC = "/clock"
 

@@ -27,6 +27,7 @@ from pathlib import Path
 
 from tablis_teleop.core.errors import ConfigError, TeleopError
 from tablis_teleop.core.network.profiles import LinkProfile, load_profile
+from tablis_teleop.paths import CONFIG_DIR
 
 _NETEM_DISTRIBUTIONS = {"normal": "normal", "pareto": "pareto", "paretonormal": "paretonormal"}
 
@@ -109,7 +110,7 @@ def main(argv: list[str] | None = None) -> int:
     a = p.parse_args(argv)
     path = Path(a.profile)
     if not path.suffix:
-        path = Path(__file__).resolve().parents[3] / "config" / "netem" / f"{a.profile}.yaml"
+        path = CONFIG_DIR / "netem" / f"{a.profile}.yaml"
     try:
         profile = load_profile(path)
         command = apply(a.interface, profile, a.direction, a.allow_partial, a.dry_run)

@@ -42,6 +42,7 @@ from tablis_teleop.core.config import config_from_mapping, require
 from tablis_teleop.core.errors import ConfigError
 from tablis_teleop.core.kinematics.robot_names import DEFAULT_ROBOT as DEFAULT_ROBOT  # re-export
 from tablis_teleop.core.kinematics.robot_names import ROBOT_CONFIG_DIR
+from tablis_teleop.paths import REPO_ROOT
 
 Vec = NDArray[np.float64]
 
@@ -57,7 +58,6 @@ FRAME_KEYS = (*END_EFFECTORS, "head", "base")
 FEET = ("left_foot", "right_foot")
 
 #: Repository root (``config/``, ``src/``), for URDF paths relative to it.
-REPO_ROOT = Path(__file__).resolve().parents[4]
 
 
 def example_robot_data_share_dir() -> Path:

@@ -8,10 +8,10 @@ defaults can say which robot they mean without loading any model.
 
 from __future__ import annotations
 
-from pathlib import Path
+from tablis_teleop.paths import CONFIG_DIR
 
 #: ``config/robots/``: one description per humanoid.
-ROBOT_CONFIG_DIR = Path(__file__).resolve().parents[4] / "config" / "robots"
+ROBOT_CONFIG_DIR = CONFIG_DIR / "robots"
 #: The humanoid every node, sim and benchmark drives unless told another
 #: (``--robot NAME``, a node's ``robot`` parameter).
 DEFAULT_ROBOT = "talos"
