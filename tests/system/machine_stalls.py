@@ -96,15 +96,35 @@ def stall_windows(
     return _union([*witness.windows_wall_s, *emulator, *own])
 
 
+def _less_stalls_s(sent: np.ndarray, rtt_s: np.ndarray, windows) -> np.ndarray:
+    returned = sent + rtt_s
+    out = rtt_s.copy()
+    for start, end in windows:
+        out -= np.clip(np.minimum(returned, end) - np.maximum(sent, start), 0.0, None)
+    return out
+
+
 def link_part_of_round_trips_ms(
     samples: DelaySamples, windows: list[tuple[float, float]]
 ) -> np.ndarray:
     """Each probe's round trip (ms) less the witnessed stall time inside its flight."""
-    sent, returned = sent_and_returned_wall_s(samples)
-    out = samples.rtt_s.copy()
-    for start, end in windows:
-        out -= np.clip(np.minimum(returned, end) - np.maximum(sent, start), 0.0, None)
-    return out * 1e3
+    sent, _ = sent_and_returned_wall_s(samples)
+    return _less_stalls_s(sent, samples.rtt_s, windows) * 1e3
+
+
+def link_part_ms(
+    sent_wall_s: list[float | None], rtt_ms: list[float | None], windows
+) -> list[float | None]:
+    """:func:`link_part_of_round_trips_ms` for plain lists (a lost probe stays None)."""
+    out: list[float | None] = list(rtt_ms)
+    done = [i for i, (s, r) in enumerate(zip(sent_wall_s, rtt_ms, strict=True))
+            if s is not None and r is not None]  # fmt: skip
+    if done:
+        sent = np.array([sent_wall_s[i] for i in done])
+        less = _less_stalls_s(sent, np.array([rtt_ms[i] for i in done]) * 1e-3, windows)
+        for i, v in zip(done, less * 1e3, strict=True):
+            out[i] = float(v)
+    return out
 
 
 def stalled_fraction(windows: list[tuple[float, float]], samples: DelaySamples) -> float:

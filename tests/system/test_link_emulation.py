@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import os
 import select
+import signal
 import subprocess
 import sys
 import textwrap
@@ -19,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from machine_stalls import StallWitness, link_part_ms, stall_windows
 
 from tablis_teleop.core.network.profiles import (
     LinkProfile,
@@ -79,6 +81,7 @@ ECHO_CLIENT = textwrap.dedent(
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     sock.setblocking(False)
     sent_ns = [None] * count
+    sent_wall_s = [None] * count
     rtt_ms = [None] * count
     padding = bytes(max(0, size - 12))
 
@@ -99,10 +102,11 @@ ECHO_CLIENT = textwrap.dedent(
     start_s = time.monotonic()
     for seq in range(count):
         sent_ns[seq] = time.monotonic_ns()
+        sent_wall_s[seq] = time.time()
         sock.sendto(struct.pack("!IQ", seq, sent_ns[seq]) + padding, (ip, port))
         drain(start_s + (seq + 1) / rate_hz)
     drain(time.monotonic() + tail_s)
-    print(json.dumps({"rtt_ms": rtt_ms}))
+    print(json.dumps({"rtt_ms": rtt_ms, "sent_wall_s": sent_wall_s}))
     """
 )
 
@@ -167,6 +171,18 @@ def _echo(
     tail_s: float = 1.0,
 ) -> list[float | None]:
     """Round-trip times (ms, None when lost) of ``count`` probes from ``client``."""
+    return _echo_raw(hosts, client, server_ip, count, rate_hz, tail_s)["rtt_ms"]
+
+
+def _echo_raw(
+    hosts: EmulatedHosts,
+    client: str,
+    server_ip: str,
+    count: int,
+    rate_hz: float,
+    tail_s: float = 1.0,
+) -> dict[str, list]:
+    """``rtt_ms`` (None when lost) and ``sent_wall_s`` of ``count`` probes from ``client``."""
     command = [
         *hosts.exec_prefix(client),
         sys.executable,
@@ -181,7 +197,7 @@ def _echo(
     ]
     budget_s = count / rate_hz + tail_s + 10.0
     done = subprocess.run(command, capture_output=True, text=True, timeout=budget_s, check=True)
-    return json.loads(done.stdout)["rtt_ms"]
+    return json.loads(done.stdout)
 
 
 def _summary(rtt_ms: list[float | None]) -> dict[str, float]:
@@ -207,20 +223,30 @@ def _measure(profile: LinkProfile | None, count: int, rate_hz: float, subnet: in
 def _measure_raw(
     profile: LinkProfile | None, count: int, rate_hz: float, subnet: int, seed: int = 1
 ):
-    """Run an echo over a fresh pair of hosts; return (summary, link stats, RTTs in ms)."""
+    """Run an echo over a fresh pair of hosts; return (summary, link stats, RTTs in ms).
+
+    The RTTs are the link's part: the time the machine was seen stalled during
+    a probe's flight (tests/system/machine_stalls.py: the test process' witness
+    thread, the emulator's late releases) is taken off it.
+    """
     run_id = _run_id()
     addresses = default_addresses(HOSTS, subnet)
-    with EmulatedHosts(run_id, addresses, profile, seed=seed) as hosts:
+    with EmulatedHosts(run_id, addresses, profile, seed=seed) as hosts, StallWitness() as witness:
         assert sorted(_our_namespaces(run_id)) == sorted(hosts.netns_name(h) for h in HOSTS)
         slave_ip = hosts.address("slave")
         with EchoServer(hosts, "slave", slave_ip, count / rate_hz + 15.0, count + 50):
             _echo(hosts, "master", slave_ip, count=5, rate_hz=10.0)  # ARP, caches
-            rtt_ms = _echo(hosts, "master", slave_ip, count=count, rate_hz=rate_hz)
+            echo = _echo_raw(hosts, "master", slave_ip, count=count, rate_hz=rate_hz)
         stats = hosts.link_stats()
     assert _our_namespaces(run_id) == [], "namespaces left after the context exited"
+    windows = stall_windows(witness, stats, None)
+    rtt_ms = link_part_ms(echo["sent_wall_s"], echo["rtt_ms"], windows)
     summary = _summary(rtt_ms)
     print(f"\n{profile.name if profile else 'ideal'}: {summary}")
     print(f"emulator release lateness (us): {stats['release_lateness_us']}")
+    if windows:
+        print(f"machine stalls taken off (wall s, ms): "
+              f"{[(round(a, 3), round((b - a) * 1e3, 1)) for a, b in windows]}")  # fmt: skip
     return summary, stats, rtt_ms
 
 
@@ -430,3 +456,23 @@ def test_per_direction_profile_is_accepted():
     # Asymmetric delay, as an orchestrator might configure; no root needed.
     profile = LinkProfile(name="asym", delay_ms=PerDirection(1.0, 3.0), jitter_ms=0.1)
     assert expected_rtt_stats(profile).mean_ms == pytest.approx(4.0)
+
+
+@pytest.mark.netns
+@pytest.mark.timeout(30)
+def test_a_frozen_emulator_says_when_it_could_not_run(root):
+    # A stall of the machine (here: the emulator stopped for 0.3 s) is kept as a wall
+    # window in the stats, so wall-clock measurements can take it off (machine_stalls).
+    with EmulatedHosts(_run_id(), default_addresses(HOSTS, 20), ideal_profile()) as hosts:
+        time.sleep(0.2)
+        frozen_at = time.time()
+        os.kill(hosts.emulator_pid, signal.SIGSTOP)
+        time.sleep(0.3)
+        os.kill(hosts.emulator_pid, signal.SIGCONT)
+        thawed_at = time.time()
+        time.sleep(0.1)
+        windows = hosts.link_stats()["late_windows_wall_s"]
+    covering = [(a, b) for a, b in windows if a <= frozen_at + 0.03 and b >= thawed_at - 0.03]
+    assert len(covering) == 1, (frozen_at, thawed_at, windows)
+    (start, end) = covering[0]
+    assert 0.25 <= end - start <= 0.5, covering  # the freeze, not the whole run

@@ -48,11 +48,14 @@ count as ``dropped_outage``.
 Counters per direction: frames and bytes in, forwarded, dropped by loss,
 queue, outage, cut, write errors, frames in flight; plus the release lateness (time
 between a frame's due time and its write, the emulator's own added delay on
-top of the model; a ring of the last 4096 frames). Releases at least 5 ms late
-are also kept as wall-clock windows (``late_windows_wall_s``, Unix seconds,
-overlapping ones merged, at most 256): when the emulator itself was held up
-(a stall of the machine, not a delay of the profile), so a wall-clock
-measurement across the link can tell the two apart.
+top of the model; a ring of the last 4096 frames). When the emulator itself was
+held up (a stall of the machine, not a delay of the profile) is kept as
+wall-clock windows (``late_windows_wall_s``, Unix seconds, overlapping ones
+merged, at most 256), so a wall-clock measurement across the link can tell the
+two apart: a release at least 5 ms late, and a gap of more than 20 ms between
+two wake-ups of the loop, which wakes at least every 5 ms (a frame that waited
+in the TAP device while the emulator could not run is never late by its own
+due time).
 """
 
 from __future__ import annotations
@@ -101,6 +104,9 @@ LATENCY_RING = 4096
 # its window is kept, so measurements can set the machine's delay apart.
 LATE_WINDOW_MIN_S = 5e-3
 MAX_LATE_WINDOWS = 256
+# The loop wakes at least this often, so a longer gap between wake-ups is a stall.
+IDLE_WAKE_S = 5e-3
+STALL_GAP_S = 20e-3
 PR_SET_TIMERSLACK = 29
 # Longest stretch spun before a due frame instead of sleeping: bounds the CPU
 # spent per wake-up and the delay added to frames arriving meanwhile.
@@ -414,7 +420,7 @@ class LinkEmulator:
         }
 
     def _note_late_release(self, due_s: float, released_s: float) -> None:
-        """Keep [due, release] in wall seconds, merged with the last window if they overlap."""
+        """Keep [due, release] (emulator s) in wall seconds, merged with an overlapping last one."""
         start, end = self._wall_at_t0_s + due_s, self._wall_at_t0_s + released_s
         windows = self.late_windows_wall_s
         if windows and start <= windows[-1][1]:
@@ -490,7 +496,12 @@ class LinkEmulator:
     def run(self) -> None:
         """Forward frames until told to stop."""
         fds = {self.sides[0].fd: Direction.FORWARD, self.sides[1].fd: Direction.REVERSE}
+        last_wake_s = self.now_s()
         while not self.stop:
+            woke_s = self.now_s()
+            if woke_s - last_wake_s > STALL_GAP_S:
+                self._note_late_release(last_wake_s + IDLE_WAKE_S, woke_s)  # it could not run
+            last_wake_s = woke_s
             self._apply_signals()
             if self.stop:
                 break
@@ -500,14 +511,17 @@ class LinkEmulator:
             if self.control_fd is not None:
                 rlist.append(self.control_fd)
             due_s = self._next_due_s()
-            timeout_s = None  # idle: sleep until a frame, a command or a signal
+            timeout_s = IDLE_WAKE_S  # idle: a frame, a command, a signal or the stall check
+            for_due = False  # this wait ends at a frame's due time (not at the stall check)
             if due_s is not None:
                 # select() wakes late by the timer latency (~50-100 us here);
                 # ask to wake that much early and spin the rest.
                 wake_s = due_s - self._wake_margin_s
-                timeout_s = max(0.0, wake_s - self.now_s())
+                until_due_s = max(0.0, wake_s - self.now_s())
+                for_due = until_due_s <= IDLE_WAKE_S
+                timeout_s = until_due_s if for_due else IDLE_WAKE_S
             ready, _, _ = select.select(rlist, [], [], timeout_s)
-            if not ready and due_s is not None and timeout_s:
+            if not ready and for_due and timeout_s:
                 overshoot_s = self.now_s() - wake_s
                 # Track the latency (plus a little, so most wake-ups are early).
                 margin_s = 0.9 * self._wake_margin_s + 0.1 * (overshoot_s + WAKE_MARGIN_EXTRA_S)
