@@ -169,18 +169,6 @@ def _echo(
     count: int,
     rate_hz: float,
     tail_s: float = 1.0,
-) -> list[float | None]:
-    """Round-trip times (ms, None when lost) of ``count`` probes from ``client``."""
-    return _echo_raw(hosts, client, server_ip, count, rate_hz, tail_s)["rtt_ms"]
-
-
-def _echo_raw(
-    hosts: EmulatedHosts,
-    client: str,
-    server_ip: str,
-    count: int,
-    rate_hz: float,
-    tail_s: float = 1.0,
 ) -> dict[str, list]:
     """``rtt_ms`` (None when lost) and ``sent_wall_s`` of ``count`` probes from ``client``."""
     command = [
@@ -236,7 +224,7 @@ def _measure_raw(
         slave_ip = hosts.address("slave")
         with EchoServer(hosts, "slave", slave_ip, count / rate_hz + 15.0, count + 50):
             _echo(hosts, "master", slave_ip, count=5, rate_hz=10.0)  # ARP, caches
-            echo = _echo_raw(hosts, "master", slave_ip, count=count, rate_hz=rate_hz)
+            echo = _echo(hosts, "master", slave_ip, count=count, rate_hz=rate_hz)
         stats = hosts.link_stats()
     assert _our_namespaces(run_id) == [], "namespaces left after the context exited"
     windows = stall_windows(witness, stats, None)
@@ -347,7 +335,7 @@ def test_emulator_overhead_at_idle(root):
         EmulatedHosts(run_id, {"solo": "10.231.14.1/24"}) as solo,
         EchoServer(solo, "solo", "127.0.0.1", duration_s=20.0, max_packets=400),
     ):
-        loopback = _summary(_echo(solo, "solo", "127.0.0.1", count=200, rate_hz=50.0))
+        loopback = _summary(_echo(solo, "solo", "127.0.0.1", count=200, rate_hz=50.0)["rtt_ms"])
     assert _our_namespaces(run_id) == []
     emulated, stats = _measure(ideal_profile(), count=200, rate_hz=50.0, subnet=14)
     per_frame_ms = (emulated["p50"] - loopback["p50"]) / 2.0
@@ -365,12 +353,12 @@ def test_cut_and_restore_link(root):
     with EmulatedHosts(run_id, default_addresses(HOSTS, 15), profile, seed=2) as hosts:
         slave_ip = hosts.address("slave")
         with EchoServer(hosts, "slave", slave_ip, duration_s=25.0, max_packets=500):
-            before = _echo(hosts, "master", slave_ip, count=20, rate_hz=20.0)
+            before = _echo(hosts, "master", slave_ip, count=20, rate_hz=20.0)["rtt_ms"]
             hosts.cut_link()
-            during = _echo(hosts, "master", slave_ip, count=20, rate_hz=20.0, tail_s=0.5)
+            during = _echo(hosts, "master", slave_ip, count=20, rate_hz=20.0, tail_s=0.5)["rtt_ms"]
             cut_stats = hosts.link_stats()
             hosts.restore_link()
-            after = _echo(hosts, "master", slave_ip, count=20, rate_hz=20.0)
+            after = _echo(hosts, "master", slave_ip, count=20, rate_hz=20.0)["rtt_ms"]
     assert sum(r is not None for r in before) >= 19
     assert all(r is None for r in during)
     assert cut_stats["cut"] is True
