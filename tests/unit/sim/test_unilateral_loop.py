@@ -5,6 +5,7 @@ import pytest
 
 from sim.unilateral import UnilateralLoop
 from tablis_teleop.benchmarks.ablation import analyse
+from tablis_teleop.core.operator.scenarios import make_scenario
 
 
 def test_short_stepping_run_is_finite_and_standing():
@@ -35,3 +36,37 @@ def test_assisted_stepping_in_place_steps_without_falling():
     zmp_ref = np.asarray(trace.zmp_ref_y_m)
     assert np.abs(zmp_ref).max() < 0.15 + 0.1
     assert np.isfinite(np.asarray(trace.extended_dcm_y_m)).all()
+
+
+class _InputStops:
+    """An operator source that goes silent at ``stop_s`` (a stopped master, a cut link)."""
+
+    def __init__(self, source, stop_s: float) -> None:
+        self.source, self.stop_s = source, stop_s
+
+    def __getattr__(self, name):
+        return getattr(self.source, name)
+
+    def sample(self, t_s: float):
+        return self.source.sample(t_s) if t_s < self.stop_s else None
+
+
+@pytest.mark.timeout(300)
+def test_input_lost_mid_swing_lands_the_foot_and_the_robot_stands():
+    # Two steps in place from 6 s (no sway): the right foot is in the air 7.1-7.84 s,
+    # 0.083 m at most. The operator's input stops mid-swing; the tracker's dropout
+    # (0.1 s) holds its targets with both intents landed, and past the assist's input
+    # timeout (0.5 s) it lands the robot's feet and centres the COM between them.
+    scenario = make_scenario("walk_forward", {"sway_cycles": 0, "in_place_steps": 2, "steps": 0})
+    loop = UnilateralLoop(scenario)
+    loop.tracker_stage.source = _InputStops(loop.tracker_stage.source, stop_s=7.45)
+    trace = loop.run(10.5)
+    t = np.asarray(trace.t_s)
+    feet_z = np.asarray(trace.foot_height_m)
+    at_stop = int(np.searchsorted(t, 7.45))
+    assert feet_z[at_stop, 1] > 0.04  # the right foot was up when the input stopped
+    assert trace.fall_time_s is None
+    assert (np.abs(feet_z[-250:]) < 0.005).all()  # the last 0.5 s: both feet down
+    fz = np.asarray(trace.foot_fz_n)[-250:]
+    weight_n = 885.6
+    assert (fz > 0.2 * weight_n).all() and np.allclose(fz.sum(axis=1), weight_n, rtol=0.1)
