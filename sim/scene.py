@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from tablis_teleop.core.config import config_from_mapping, param, require
+from tablis_teleop.core.config import config_from_mapping, param, require, safe_load_unique
 from tablis_teleop.core.errors import ConfigError
 
 SCENE_DIR = Path(__file__).resolve().parent / "scenes"
@@ -242,7 +242,7 @@ def load_scene(
             f"no such scene (known: {', '.join(available_scenes())})",
         )
     try:
-        data = yaml.safe_load(path.read_text())
+        data = safe_load_unique(path.read_text())
     except yaml.YAMLError as exc:
         raise ConfigError(source, "<file>", None, f"invalid YAML: {exc}") from None
     if not isinstance(data, Mapping):

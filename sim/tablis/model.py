@@ -47,7 +47,7 @@ import pinocchio as pin
 import yaml
 
 from sim.tablis.intents import HomePose
-from tablis_teleop.core.config import config_from_mapping, param, require
+from tablis_teleop.core.config import config_from_mapping, param, require, safe_load_unique
 from tablis_teleop.core.errors import ConfigError
 from tablis_teleop.core.haptics.controller import JointThermal
 from tablis_teleop.core.haptics.model import MasterModel
@@ -435,7 +435,7 @@ def load_description(path: Path | str = DEFAULT_DESCRIPTION) -> TablisDescriptio
     except OSError as exc:
         raise ConfigError(str(path), "<file>", None, f"cannot read: {exc.strerror}") from None
     try:
-        data = yaml.safe_load(text)
+        data = safe_load_unique(text)
     except yaml.YAMLError as exc:
         raise ConfigError(str(path), "<file>", None, f"invalid YAML: {exc}") from None
     return description_from_mapping(data, str(path))

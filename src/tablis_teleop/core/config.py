@@ -19,6 +19,8 @@ import typing
 from collections.abc import Mapping
 from typing import Any, TypeVar
 
+import yaml
+
 from tablis_teleop.core.errors import ConfigError
 
 C = TypeVar("C")
@@ -168,3 +170,27 @@ def require(condition: bool, cls_name: str, key: str, value: object, reason: str
     """
     if not condition:
         raise ConfigError(cls_name, key, value, reason)
+
+
+class DuplicateKeyError(yaml.YAMLError):
+    """A key given twice in one YAML mapping (plain YAML keeps the last one, silently)."""
+
+    def __init__(self, key: object, line: int) -> None:
+        super().__init__(f"key {key!r} given twice in one mapping (again on line {line})")
+        self.key, self.line = key, line
+
+
+class _UniqueKeyLoader(yaml.SafeLoader):
+    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict:
+        seen: set[object] = set()
+        for key_node, _value in node.value:
+            key = self.construct_object(key_node, deep=deep)
+            if key in seen:
+                raise DuplicateKeyError(key, key_node.start_mark.line + 1)
+            seen.add(key)
+        return super().construct_mapping(node, deep=deep)
+
+
+def safe_load_unique(text: str) -> Any:
+    """``yaml.safe_load`` that raises :class:`DuplicateKeyError` on a key given twice."""
+    return yaml.load(text, Loader=_UniqueKeyLoader)

@@ -46,6 +46,7 @@ from typing import Any
 
 import yaml
 
+from tablis_teleop.core.config import DuplicateKeyError, safe_load_unique
 from tablis_teleop.core.errors import ConfigError
 from tablis_teleop.paths import CONFIG_DIR, REPO_ROOT
 
@@ -139,7 +140,10 @@ def available_graphs() -> list[str]:
 
 
 def load_yaml(path: Path) -> Any:
-    """Parse a YAML file; ConfigError naming the file (and line) if unreadable."""
+    """Parse a YAML file; ConfigError naming the file (and line) if unreadable.
+
+    A key given twice in one mapping is an error too (naming the key and its line).
+    """
     try:
         text = path.read_text()
     except FileNotFoundError:
@@ -147,7 +151,9 @@ def load_yaml(path: Path) -> Any:
     except OSError as exc:
         raise ConfigError(str(path), "<file>", None, f"cannot read: {exc.strerror}") from None
     try:
-        return yaml.safe_load(text)
+        return safe_load_unique(text)
+    except DuplicateKeyError as exc:
+        raise ConfigError(str(path), str(exc.key), None, str(exc)) from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"line {mark.line + 1}" if mark is not None else "<file>"

@@ -70,3 +70,13 @@ def test_fixed_length_tuples_coerce_each_item_to_its_own_type():
     with pytest.raises(ConfigError) as err:
         config_from_mapping(Pair, {"offset_m": [1.0]}, "f.yaml")
     assert err.value.key == "offset_m" and "expected 2 items" in err.value.reason
+
+
+def test_a_yaml_key_given_twice_is_an_error_naming_it_and_its_line():
+    from tablis_teleop.core.config import DuplicateKeyError, safe_load_unique
+
+    assert safe_load_unique("a: 1\nb: {c: 2}\n") == {"a": 1, "b": {"c": 2}}
+    with pytest.raises(DuplicateKeyError) as info:
+        safe_load_unique("balance:\n  inset_m: 0.005\n  margin_m: 0.01\n  inset_m: 0.018\n")
+    assert (info.value.key, info.value.line) == ("inset_m", 4)
+    assert "given twice" in str(info.value)

@@ -384,3 +384,16 @@ def test_a_reused_run_directory_loses_the_last_runs_kept_modes(tmp_path):
     assert not stale.exists() and (tmp_path / "plan.yaml").is_file()
     prepare_run_dir(tmp_path / "new")  # and a new one is made
     assert (tmp_path / "new").is_dir()
+
+
+def test_a_key_given_twice_in_a_config_file_is_refused(tmp_path):
+    from tablis_teleop.orchestrator.graph import CONFIG_DIR, load_yaml
+
+    path = tmp_path / "g1.yaml"
+    path.write_text("balance_assist:\n  ros__parameters:\n    a_m: 1\n    a_m: 2\n")
+    with pytest.raises(ConfigError) as info:
+        load_yaml(path)
+    assert (info.value.source, info.value.key) == (str(path), "a_m")
+    assert "line 4" in str(info.value)
+    for shipped in sorted(CONFIG_DIR.rglob("*.yaml")):  # none of ours has one
+        load_yaml(shipped)

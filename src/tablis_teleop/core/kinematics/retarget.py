@@ -35,13 +35,19 @@ class RetargetConfig:
 
     Attributes:
         scale: human→robot displacement scale (thesis [impl]: 0.96).
+        lateral_scale: scale of the world-y displacements instead (None: ``scale``),
+            for a robot whose stance is not as wide as its size says (the G1).
 
     """
 
     scale: float = 0.96
+    lateral_scale: float | None = None
 
     def __post_init__(self) -> None:
         require(self.scale > 0.0, type(self).__name__, "scale", self.scale, "must be > 0")
+        if self.lateral_scale is not None:
+            require(self.lateral_scale > 0.0, type(self).__name__, "lateral_scale",
+                    self.lateral_scale, "must be > 0")  # fmt: skip
 
 
 def retarget_position(
@@ -110,6 +116,8 @@ class Retargeter:
         """
         operator.validate()
         s = self.config.scale
+        if self.config.lateral_scale is not None:
+            s = np.array([s, self.config.lateral_scale, s])
         com = None
         if (
             operator.com_position_m is not None

@@ -38,7 +38,7 @@ import pinocchio as pin
 import yaml
 from numpy.typing import NDArray
 
-from tablis_teleop.core.config import config_from_mapping, require
+from tablis_teleop.core.config import config_from_mapping, require, safe_load_unique
 from tablis_teleop.core.errors import ConfigError
 from tablis_teleop.core.kinematics.robot_names import DEFAULT_ROBOT as DEFAULT_ROBOT  # re-export
 from tablis_teleop.core.kinematics.robot_names import ROBOT_CONFIG_DIR
@@ -538,7 +538,7 @@ def load_robot_config(yaml_path: str | Path) -> RobotConfig:
     except OSError as exc:
         raise ConfigError(source, "<file>", None, f"cannot read: {exc.strerror}") from exc
     try:
-        data = yaml.safe_load(text)
+        data = safe_load_unique(text)
     except yaml.YAMLError as exc:
         raise ConfigError(source, "<file>", None, f"not valid YAML: {exc}") from exc
     if not isinstance(data, Mapping):

@@ -63,7 +63,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from tablis_teleop.core.config import config_from_mapping, require
+from tablis_teleop.core.config import config_from_mapping, require, safe_load_unique
 from tablis_teleop.core.errors import ConfigError
 
 DISTRIBUTIONS = ("normal", "uniform", "pareto", "paretonormal", "none")
@@ -385,7 +385,7 @@ def load_profile(path: str | Path) -> LinkProfile:
     except (OSError, UnicodeDecodeError) as exc:
         raise ConfigError(source, "<file>", None, f"cannot read: {exc}") from exc
     try:
-        data = yaml.safe_load(text)
+        data = safe_load_unique(text)
     except yaml.YAMLError as exc:
         raise ConfigError(source, "<file>", None, f"invalid YAML: {exc}") from exc
     if not isinstance(data, Mapping):

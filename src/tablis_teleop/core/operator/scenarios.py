@@ -66,7 +66,7 @@ import numpy as np
 import yaml
 from numpy.typing import ArrayLike, NDArray
 
-from tablis_teleop.core.config import config_from_mapping, param, require
+from tablis_teleop.core.config import config_from_mapping, param, require, safe_load_unique
 from tablis_teleop.core.errors import ConfigError
 from tablis_teleop.core.kinematics.robot_model import REPO_ROOT
 from tablis_teleop.core.operator.sample import (
@@ -1051,7 +1051,7 @@ def load_scenario_file(name_or_path: str | Path) -> ScenarioFile:
             f"no such scenario file (config/scenarios has {known})",
         )
     try:
-        data = yaml.safe_load(path.read_text())
+        data = safe_load_unique(path.read_text())
     except yaml.YAMLError as exc:
         raise ConfigError(source, "<yaml>", None, str(exc).replace("\n", " ")) from None
     if not isinstance(data, Mapping):

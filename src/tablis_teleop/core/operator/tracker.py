@@ -112,6 +112,9 @@ class TrackerConfig:
     """Settings of :class:`OperatorTracker` (module docstring)."""
 
     scale: float = param(0.96, "human→robot displacement scale ([impl] 0.96)", lo=0.1, hi=10.0)
+    lateral_scale: float = param(
+        0.0, "world-y displacement scale instead of scale (0: scale)", lo=0.0, hi=10.0
+    )
     countdown_s: float = param(
         5.0, "countdown before sync starts (s) ([impl] 5 s)", lo=0.0, hi=600.0
     )
@@ -493,9 +496,8 @@ class OperatorTracker:
             )
 
     def _set_operator_initial(self, sample: OperatorSample) -> None:
-        self._retargeter = Retargeter(
-            self.robot_initial, ik_targets_from_sample(sample), RetargetConfig(self.config.scale)
-        )
+        retarget = RetargetConfig(self.config.scale, self.config.lateral_scale or None)
+        self._retargeter = Retargeter(self.robot_initial, ik_targets_from_sample(sample), retarget)
         self._live = self.robot_initial_poses.copy()  # the initial pose maps onto the robot's
 
     def _start_blend(self, t_s: float) -> None:

@@ -119,3 +119,22 @@ def test_bad_operator_input_and_config_are_rejected(talos: RobotModel) -> None:
     assert info.value.field == "right_hand.position"
     with pytest.raises(ConfigError):
         RetargetConfig(scale=0.0)
+
+
+def test_a_lateral_scale_scales_world_y_alone(talos: RobotModel) -> None:
+    robot0 = targets_from_posture(talos, talos.q_initial)
+    op0 = _operator_initial()
+    retargeter = Retargeter(robot0, op0, RetargetConfig(scale=0.72, lateral_scale=1.25))
+    step = np.array([0.2, 0.08, 0.1])
+    moved = dataclasses.replace(
+        op0,
+        com_position_m=op0.com_position_m + step,
+        left_foot=FrameTarget(op0.left_foot.position_m + step, op0.left_foot.rotation),
+    )
+    out = retargeter.retarget(moved)
+    expected = [0.2 * 0.72, 0.08 * 1.25, 0.1 * 0.72]
+    np.testing.assert_allclose(out.com_position_m - robot0.com_position_m, expected)
+    np.testing.assert_allclose(out.left_foot.position_m - robot0.left_foot.position_m, expected)
+    with pytest.raises(ConfigError) as info:
+        RetargetConfig(scale=0.72, lateral_scale=0.0)
+    assert info.value.key == "lateral_scale"
