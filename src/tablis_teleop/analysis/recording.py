@@ -192,10 +192,17 @@ class Recording:
         """The robot of the run (run.yaml), if recorded."""
         return (self.run_config or {}).get("robot")
 
+    @property
+    def robot(self) -> str:
+        """The robot the run drove: run.yaml's, else the default one."""
+        from tablis_teleop.core.kinematics.robot_names import DEFAULT_ROBOT
+
+        return self.robot_name or DEFAULT_ROBOT
+
 
 def run_robot(bag: Path) -> str:
     """The robot a recorded run drove (its run.yaml, beside or above the bag), else the default."""
-    from tablis_teleop.core.kinematics.robot_model import DEFAULT_ROBOT
+    from tablis_teleop.core.kinematics.robot_names import DEFAULT_ROBOT
 
     for run_file in (bag / "run.yaml", bag.parent / "run.yaml"):
         try:

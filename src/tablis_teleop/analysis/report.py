@@ -251,9 +251,9 @@ def measure(bag: Path, progress: Progress, robot_loader=None) -> tuple[Recording
 
 def _attach_robot(rec: Recording, robot_loader) -> None:
     from tablis_teleop.core.errors import TeleopError
-    from tablis_teleop.core.kinematics.robot_model import DEFAULT_ROBOT, load_robot
+    from tablis_teleop.core.kinematics.robot_model import load_robot
 
-    name = rec.robot_name or DEFAULT_ROBOT
+    name = rec.robot
     try:
         robot = (robot_loader or load_robot)(name)
     except (TeleopError, OSError, ValueError) as exc:

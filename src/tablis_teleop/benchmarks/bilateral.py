@@ -43,7 +43,7 @@ from tablis_teleop.analysis.bags import read_topics
 from tablis_teleop.analysis.metrics import attach_motion, compute_metrics, to_json
 from tablis_teleop.analysis.recording import Recording, load_recording
 from tablis_teleop.analysis.signals import compare
-from tablis_teleop.core.kinematics.robot_model import DEFAULT_ROBOT, load_robot
+from tablis_teleop.core.kinematics.robot_model import load_robot
 from tablis_teleop.demo import scheduled_stalls, seed_with_stall
 from tablis_teleop.orchestrator.graph import REPO_ROOT
 from tablis_teleop.orchestrator.run import RunOptions, execute, make_plan
@@ -78,7 +78,7 @@ def _master_sample_ages_s(bag: Path) -> np.ndarray:
 def bilateral_metrics(bag: Path) -> dict[str, Any]:
     """The analysis' metrics.json document plus the bilateral numbers of the table."""
     rec = load_recording(bag)
-    attach_motion(rec, load_robot(rec.robot_name or DEFAULT_ROBOT))
+    attach_motion(rec, load_robot(rec.robot))
     metrics = json.loads(to_json(compute_metrics(rec)))
     out_dir = bag / "analysis"
     out_dir.mkdir(parents=True, exist_ok=True)

@@ -179,7 +179,7 @@ def carry_metrics(
     from tablis_teleop.analysis.metrics import attach_motion, falls_metrics
     from tablis_teleop.analysis.recording import load_recording
     from tablis_teleop.analysis.signals import resample
-    from tablis_teleop.core.kinematics.robot_model import DEFAULT_ROBOT, load_robot
+    from tablis_teleop.core.kinematics.robot_model import load_robot
 
     lift = operator_lift_s(bag)
     if lift is None:
@@ -187,7 +187,7 @@ def carry_metrics(
     lift_end_s = lift[1] + TRACKING_LAG_S
     end_s = lift[1] + SETTLE_S if until_walk else None  # the slave walks later still
     rec = load_recording(bag)
-    attach_motion(rec, load_robot(rec.robot_name or DEFAULT_ROBOT))
+    attach_motion(rec, load_robot(rec.robot))
     if rec.motion is None:
         raise ValueError(f"{bag}: no slave FK ({rec.motion_reason})")
     falls = falls_metrics(rec)

@@ -150,10 +150,10 @@ def run_mode(out: Path, extra: Sequence[str], env: dict[str, str]) -> bool:
 
 def load_with_motion(bag: Path) -> Recording:
     """The recording with the slave's FK (sole poses) attached."""
-    from tablis_teleop.core.kinematics.robot_model import DEFAULT_ROBOT, load_robot
+    from tablis_teleop.core.kinematics.robot_model import load_robot
 
     rec = load_recording(bag)
-    attach_motion(rec, load_robot(rec.robot_name or DEFAULT_ROBOT))
+    attach_motion(rec, load_robot(rec.robot))
     if rec.motion is None:
         raise ValueError(f"{bag}: no slave FK ({rec.motion_reason})")
     return rec
