@@ -7,6 +7,14 @@ run side by side never see each other's nodes.
 
 import os
 
+from hypothesis import settings
+
+# Hypothesis' per-example deadline (200 ms) is a wall-clock bound: on this shared 2-core
+# machine it failed a property test for the machine's load (523 ms for one example while
+# a graph suite ran beside it). Timing belongs in the benchmarks, so no test has one.
+settings.register_profile("tablis", deadline=None)
+settings.load_profile("tablis")
+
 # ROS allows domains 0..101 on Linux; 100 and 101 are left to tests that start
 # a second graph of their own (the contact test's flat run).
 _LAST_SHARED_DOMAIN = 99
