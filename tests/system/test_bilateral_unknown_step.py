@@ -59,9 +59,13 @@ from tablis_teleop.benchmarks.unknown_step import (
     FAR_EDGE_X_M,
     SETS,
     SIM_S,
-    SOLE_BACK_M,
     STEP_HEIGHT_M,
     step_numbers,
+)
+from tablis_teleop.core.kinematics.robot_model import (
+    load_robot_config,
+    resolve_robot_yaml,
+    sole_box_m,
 )
 
 pytestmark = [pytest.mark.slow]
@@ -93,13 +97,14 @@ def assert_traversed(rec: Recording) -> dict[str, float]:
     # (exact lockstep run: the heel 0.12 m past the edge, the whole sole on the step).
     assert n["left_single_support_s"] > 1.0, n
     assert abs(n["slave_left_z_on_step_m"] - STEP_HEIGHT_M) < 0.01, n
-    assert n["slave_left_x_on_step_m"] - SOLE_BACK_M > EDGE_X_M - 0.02, n
+    sole_back_m = -sole_box_m(load_robot_config(resolve_robot_yaml(rec.robot)))[0]  # to the heel
+    assert n["slave_left_x_on_step_m"] - sole_back_m > EDGE_X_M - 0.02, n
     # The right foot then landed (> 100 N) with its heel past the step's front edge.
     assert n["slave_right_landed"] == 1.0, n
-    assert n["slave_right_x_landed_m"] - SOLE_BACK_M > EDGE_X_M, n
+    assert n["slave_right_x_landed_m"] - sole_back_m > EDGE_X_M, n
     # The left foot came down off the far side: heel past the far edge, on the floor,
     # whose height the detector and then the master's floor reset to 0.
-    assert n["slave_left_x_end_m"] - SOLE_BACK_M > FAR_EDGE_X_M, n
+    assert n["slave_left_x_end_m"] - sole_back_m > FAR_EDGE_X_M, n
     assert abs(n["slave_left_z_end_m"]) < 0.01, n
     assert abs(n["detected_last_m"]) < 0.01, n
     # The master: its left floor was flat when the operator lifted that pedal (within the

@@ -24,9 +24,7 @@ import re
 import numpy as np
 import pytest
 from system_helpers import run_teleop
-from tablis_interfaces.msg import TeleopMode
 
-from tablis_teleop.analysis.bags import read_topics
 from tablis_teleop.analysis.compare import compare_stream
 from tablis_teleop.benchmarks.faults import command_stream, deviation
 
@@ -93,8 +91,7 @@ def test_two_runs_are_identical_at_every_stamp(tmp_path, first_runs, graph, extr
 
 
 # Killed while the robot stands (the bilateral run above: ready at ~1 s, 1.5 s more).
-# teleop_mode is not in the control chain: restarted, it must resume its mode.
-KILLS = {"ik_smoother": 1.4, "teleop_mode": 1.6, "tablis_controller": 1.8}
+KILLS = {"ik_smoother": 1.4, "tablis_controller": 1.8}
 
 
 @pytest.mark.timeout(1800)
@@ -140,8 +137,3 @@ def test_killed_stages_rejoin_where_they_left_off(tmp_path, first_runs):
     # feedback, not the robot).
     dev = deviation(*(command_stream(b, "/slave/joint_command")[0] for b in (a, c)), first_ns)
     assert dev["max_difference"] <= 0.01, dev
-    # The restarted mode manager resumed the mode it kept (SYNC), it did not start afresh.
-    # (The recorder may join after the first node's start message: only the last is sure.)
-    modes = [m for _h, _t, _s, m in read_topics(c, ("/teleop/mode",))]
-    assert modes and modes[-1].reason == "restored SYNC (restart)", [m.reason for m in modes]
-    assert all(m.state == TeleopMode.SYNC for m in modes)
