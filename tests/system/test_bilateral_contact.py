@@ -21,7 +21,7 @@ so there is no mid-band ring that decays with shaping and persists without
 it. That thesis claim is not reproduced by this chain. The chatter is the
 bilateral loop's limit cycle: without force feedback (``teleop bench
 bilateral_contact --runs off``) the same press holds 53.5 +- 1.0 N, and it
-does not depend on lockstep timeouts (README, "Soft vs hard block contact").
+does not depend on lockstep timeouts (docs/experiments/bilateral.md, "Soft vs hard block contact").
 """
 
 from __future__ import annotations

@@ -109,6 +109,18 @@ kinematics:
     is_rot, _), norm in zip(self._segments, norms.tolist(), ):'
   reason: norms has one entry per segment by construction (empty when there are none), so the zipped sequences
     always have equal length and strict never triggers
+- mutant: tablis_teleop.core.kinematics.whole_body_ik.xǁWholeBodyIKǁ_evaluate__mutmut_23
+  mutation: 'for block, target in zip(self._blocks, self._frame_targets, strict=True): → for block, target
+    in zip(self._blocks, self._frame_targets, ):'
+  reason: 'as for _evaluate__mutmut_24: _frame_targets is created in __init__ as [None] * len(blocks) and
+    only assigned by index (_set_targets: self._frame_targets[i] = target), so the zipped sequences always
+    have equal length and strict never triggers'
+- mutant: tablis_teleop.core.kinematics.whole_body_ik.xǁWholeBodyIKǁ__init____mutmut_197
+  mutation: self._upper = np.asarray(robot.joint_upper_rad, dtype=float) → self._upper = np.asarray(robot.joint_upper_rad,
+    dtype=None)
+  reason: 'RobotModel.joint_upper_rad is always a float64 array: build_robot, its only constructor, makes
+    it with upper = np.array(model.upperPositionLimit[7:], dtype=float) (robot_model.py) and passes _readonly(upper);
+    np.asarray of a float64 array returns that same array with dtype=float or without it'
 operator:
 - mutant: tablis_teleop.core.operator.replay.x__recording__mutmut_70
   mutation: poses = np.asarray([rows[i] for i in kept], dtype=np.float64).reshape(-1, len(TRACKERS), 7)
@@ -119,3 +131,8 @@ operator:
   mutation: self._synced = False → self._synced = None
   reason: '_synced is private and read only as a truth value (tracker.py: if self._synced, self._synced
     and ..., if not self._synced), where None and False act alike'
+- mutant: tablis_teleop.core.operator.tracker.xǁOperatorTrackerǁreset__mutmut_8
+  mutation: self._synced = False → self._synced = None
+  reason: 'as for set_mode__mutmut_6: _synced is private and read only as a truth value (tracker.py: phase''s
+    if self._synced, calibrate''s self._synced and ..., _advance''s if not self._synced), where None and
+    False act alike; _advance sets it to True'

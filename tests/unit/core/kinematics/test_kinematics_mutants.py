@@ -15,17 +15,20 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pinocchio as pin
 import pytest
+from scipy import signal
 
 from tablis_teleop.core.errors import ConfigError, InputRejected
 from tablis_teleop.core.kinematics.pipeline import IkSmootherPipeline
 from tablis_teleop.core.kinematics.robot_model import (
     RobotModel,
+    RowsConfig,
     load_robot,
     load_robot_config,
     replace_config,
 )
-from tablis_teleop.core.kinematics.smoother import SmootherConfig, SplineSmoother
+from tablis_teleop.core.kinematics.smoother import SmootherConfig, SplineSmoother, spline_step
 from tablis_teleop.core.kinematics.whole_body_ik import (
     FrameTarget,
     IkConfig,
@@ -304,3 +307,189 @@ def test_a_solve_without_a_step_reports_no_joint_at_a_limit(
     result = ik.solve(talos.q_initial, ik.targets_at(talos.q_initial), iterations=iterations)
     assert result.iterations == 0
     assert result.joints_at_limit == 0 and isinstance(result.joints_at_limit, int)
+
+
+# ------------------------------------------------------------------ robot description errors
+def test_an_extra_frame_offset_that_is_not_a_triple_says_three_numbers_are_expected(
+    talos_yaml: dict[str, Any], write_robot_yaml: WriteYaml
+) -> None:
+    """extra_frames.<f>.xyz_m is an (x, y, z) offset: a pair is refused, naming file, key, why."""
+    talos_yaml["extra_frames"] = {"sole": {"parent": "leg_left_6_link", "xyz_m": [0.0, -0.1]}}
+    path = write_robot_yaml(talos_yaml)
+    with pytest.raises(ConfigError) as info:
+        load_robot(path)
+    error = info.value
+    assert (error.source, error.key, error.value) == (
+        str(path),
+        "extra_frames.sole.xyz_m",
+        (0.0, -0.1),
+    )
+    assert error.reason == "expected 3 numbers"
+
+
+def test_an_extra_frame_without_a_name_is_refused_naming_the_key(
+    talos: RobotModel, talos_yaml: dict[str, Any], write_robot_yaml: WriteYaml
+) -> None:
+    """An ``extra_frames`` entry needs a non-empty string name, from a YAML file or from code."""
+    entry = {"parent": "leg_left_6_link"}
+    talos_yaml["extra_frames"] = {7: entry}  # a YAML key that is a number, not a name
+    path = write_robot_yaml(talos_yaml)
+    with pytest.raises(ConfigError) as info:
+        load_robot(path)
+    error = info.value
+    assert (error.source, error.key, error.value) == (str(path), "extra_frames.7", 7)
+    assert error.reason == "expected a name"
+    # Built in code (no file), the error names the config class, as every config dataclass does.
+    with pytest.raises(ConfigError) as info:
+        dataclasses.replace(talos.config, extra_frames={"": entry})
+    error = info.value
+    assert (error.source, error.key, error.value) == ("RobotConfig", "extra_frames.", "")
+    assert error.reason == "expected a name"
+
+
+def test_a_package_url_names_the_urdf_under_the_example_robot_data_share_dir(
+    talos: RobotModel, talos_yaml: dict[str, Any], write_robot_yaml: WriteYaml
+) -> None:
+    """RobotConfig: ``urdf: package://P/...`` is resolved under the share dir, like the ROS URL."""
+    assert talos.package_dir is not None
+    relative = talos.urdf_path.relative_to(talos.package_dir)
+    talos_yaml["urdf"] = f"package://{relative.as_posix()}"
+    robot = load_robot(write_robot_yaml(talos_yaml))
+    assert robot.urdf_path == talos.urdf_path
+    assert robot.joint_names == talos.joint_names
+
+
+def test_a_multi_dof_urdf_joint_must_be_locked_and_the_error_names_the_file(
+    talos: RobotModel, talos_yaml: dict[str, Any], tmp_path: Path, write_robot_yaml: WriteYaml
+) -> None:
+    """Every IK joint has one DOF: a planar one is a ConfigError (file, ``urdf``); locking it loads."""
+    revolute = '<joint name="head_2_joint" type="revolute">'
+    text = talos.urdf_path.read_text()
+    assert text.count(revolute) == 1
+    urdf = tmp_path / "talos_planar_head.urdf"
+    urdf.write_text(text.replace(revolute, '<joint name="head_2_joint" type="planar">'))
+    talos_yaml["urdf"] = str(urdf)
+    path = write_robot_yaml(talos_yaml)
+    with pytest.raises(ConfigError) as info:
+        load_robot(path)
+    error = info.value
+    assert (error.source, error.key, error.value) == (str(path), "urdf", str(urdf))
+    assert error.reason == (
+        "joint head_2_joint has 4 position and 3 velocity coordinates (only 1-DOF revolute or "
+        "prismatic joints are driven); lock it (locked_joints)"
+    )
+    talos_yaml["locked_joints"] = [*talos_yaml["locked_joints"], "head_2_joint"]
+    robot = load_robot(write_robot_yaml(talos_yaml))
+    assert "head_2_joint" not in robot.joint_names
+    assert "head_2_joint" in robot.locked_joint_values_rad
+
+
+# ------------------------------------------------------------------ spline
+def test_a_default_spline_plan_arrives_at_the_target_at_rest() -> None:
+    """spline_step plans toward ``(q_ref, q̇_ref = 0)`` (module doc) unless told another end speed."""
+    delta, qd = np.array([0.3, -0.2, 0.0]), np.array([0.5, 0.1, -0.4])
+    end, end_velocity = spline_step(delta, qd, 0.4, 0.4)
+    np.testing.assert_allclose(end, delta, atol=1e-12)
+    np.testing.assert_allclose(end_velocity, np.zeros(3), atol=1e-12)
+
+
+# ------------------------------------------------------------------ solver: layout and results
+def test_a_frame_constrained_in_some_translation_rows_ignores_the_others(
+    talos: RobotModel,
+) -> None:
+    """Rows left out of a frame constraint are deleted (Fig 3.6): a hand held in height only."""
+    constraints = dataclasses.replace(
+        talos.config.constraints,
+        left_hand=RowsConfig(("z", "rx", "ry", "rz"), (1.0, 1.0, 1.0, 0.1)),
+    )
+    robot = replace_config(talos, constraints=constraints)
+    ik = WholeBodyIK(robot)
+    full = WholeBodyIK(talos)
+    assert ik.n_rows == full.n_rows - 2
+    at_q = ik.targets_at(robot.q_initial)
+    hand = at_q.left_hand
+    assert hand is not None and hand.position_m is not None
+
+    def hand_moved(offset: list[float]) -> IkTargets:
+        position = hand.position_m + np.array(offset)
+        return dataclasses.replace(at_q, left_hand=dataclasses.replace(hand, position_m=position))
+
+    horizontal = ik.solve(robot.q_initial, hand_moved([0.05, -0.03, 0.0]), iterations=0)
+    assert horizontal.residuals["left_hand"].position_m == pytest.approx(0.0, abs=1e-12)
+    raised = ik.solve(robot.q_initial, hand_moved([0.05, -0.03, 0.02]), iterations=0)
+    assert raised.residuals["left_hand"].position_m == pytest.approx(0.02, abs=1e-12)
+    # A few steps take out the height error.
+    moved = ik.solve(robot.q_initial, hand_moved([0.05, -0.03, 0.02]), iterations=3)
+    assert moved.residuals["left_hand"].position_m < 0.5 * 0.02
+
+
+def test_a_negative_iteration_count_is_refused_saying_what_it_got(talos: RobotModel) -> None:
+    """solve(iterations=-1) is the caller's bug: a ValueError naming the count, not a silent no-op."""
+    ik = WholeBodyIK(talos)
+    with pytest.raises(ValueError, match=r"^iterations must be >= 0, got -1$") as err:
+        ik.solve(talos.q_initial, ik.targets_at(talos.q_initial), iterations=-1)
+    assert not isinstance(err.value, InputRejected)
+
+
+def test_the_step_norm_is_the_length_of_the_last_step_taken(talos: RobotModel) -> None:
+    """IkResult.step_norm: ‖Δq‖ of the last LM step in the tangent space (0.0 without a step)."""
+    ik = WholeBodyIK(talos)
+    q0 = talos.q_initial
+    targets = _com_moved(ik, q0)
+    one = ik.solve(q0, targets, iterations=1)
+    assert one.iterations == 1 and one.joints_at_limit == 0
+    dq = pin.difference(talos.model, q0, one.q)
+    assert isinstance(one.step_norm, float)
+    assert one.step_norm == pytest.approx(float(np.linalg.norm(dq)), rel=1e-9)
+    assert one.step_norm > 1e-4
+    two = ik.solve(q0, targets, iterations=2)
+    last = pin.difference(talos.model, ik.solve(q0, targets, iterations=1).q, two.q)
+    assert two.step_norm == pytest.approx(float(np.linalg.norm(last)), rel=1e-9)
+    assert ik.solve(q0, targets, iterations=0).step_norm == 0.0
+
+
+# ------------------------------------------------------------------ acceleration filter
+def test_a_first_order_acceleration_filter_is_accepted_and_is_butterworth() -> None:
+    """LowPassConfig.order is 1..8: order 1 is a first-order Butterworth; 0 and 9 are refused."""
+    dt = 0.002
+    low_pass = ButterworthLowPass(LowPassConfig(5.0, 1))
+    x = np.ones(50)
+    y = np.array([low_pass.step(v, dt)[0] for v in x])
+    expected = signal.sosfilt(signal.butter(1, 5.0, fs=1.0 / dt, output="sos"), x)
+    np.testing.assert_allclose(y, expected, rtol=1e-12, atol=1e-15)
+    for order in (0, 9):
+        with pytest.raises(ConfigError) as info:
+            LowPassConfig(5.0, order)
+        assert (info.value.key, info.value.value) == ("order", order)
+
+
+def test_a_cutoff_exactly_at_nyquist_passes_the_signal_unchanged() -> None:
+    """ButterworthLowPass: a cut-off at or above Nyquist (here 250 Hz at 2 ms) is no filter."""
+    dt = 0.002
+    assert 0.5 / dt == 250.0
+    for cutoff_hz in (250.0, 400.0):
+        low_pass = ButterworthLowPass(LowPassConfig(cutoff_hz, 2))
+        for x in ([1.0, -2.0, 3.0], [0.5, 0.0, 7.0]):
+            np.testing.assert_array_equal(low_pass.step(np.array(x), dt), x)
+
+
+def test_the_acceleration_filter_returns_float64_whatever_the_sample_type() -> None:
+    """ButterworthLowPass.step returns the float64 ``Vec`` it is annotated with.
+
+    Integer samples (through a pass-through filter) and long double ones (through a
+    real filter) come out as float64, with the values of float64 input.
+    """
+    dt = 0.002
+    passing = ButterworthLowPass(LowPassConfig(250.0, 2))
+    y = passing.step(np.array([1, -2, 3]), dt)
+    assert y.dtype == np.float64
+    np.testing.assert_array_equal(y, [1.0, -2.0, 3.0])
+    plain, wide = (
+        ButterworthLowPass(LowPassConfig(5.0, 2)),
+        ButterworthLowPass(LowPassConfig(5.0, 2)),
+    )
+    for x in ([0.1, 0.2, 0.3], [1.0, -1.0, 0.5]):
+        expected = plain.step(np.array(x), dt)
+        got = wide.step(np.array(x, dtype=np.longdouble), dt)
+        assert got.dtype == np.float64
+        np.testing.assert_array_equal(got, expected)

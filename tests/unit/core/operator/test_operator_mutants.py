@@ -9,9 +9,11 @@ from __future__ import annotations
 
 import numpy as np
 from test_operator_replay import _assert_same, _samples
+from test_operator_tracker_core import _run, _sample, _tracker
 
 from tablis_teleop.core.operator.replay import ROS_TARGETS_SCHEMA_NAME, load_mcap, load_recording
 from tablis_teleop.core.operator.sample import TRACKERS, quat_multiply
+from tablis_teleop.core.operator.tracker import TrackerPhase
 from tablis_teleop.orchestrator.graph import REPO_ROOT
 from tablis_teleop.orchestrator.recorder import BagRecorder, project_typestore
 
@@ -68,3 +70,19 @@ def test_quaternion_products_are_float64_whatever_the_input_precision():
         product = quat_multiply(left, right)
         assert product.dtype == np.float64
         np.testing.assert_array_equal(product, expected)
+
+
+def test_the_tracker_leaves_stamp_seq_and_trace_for_the_caller_in_every_phase():
+    """TrackerOutput: the targets' ``stamp_ns``, ``seq`` and ``trace`` are 0, 0 and () to fill in."""
+    tracker = _tracker(countdown_s=0.1)
+    outs = [tracker.step(0.0, None)]  # waiting
+    outs += _run(tracker, 0.002, 0.6, _sample)  # countdown, then sync
+    assert {out.phase for out in outs} == {
+        TrackerPhase.WAITING,
+        TrackerPhase.COUNTDOWN,
+        TrackerPhase.SYNC,
+    }
+    for out in outs:
+        targets = out.targets
+        assert (targets.stamp_ns, targets.seq, targets.trace) == (0, 0, ())
+        assert type(targets.seq) is int and type(targets.stamp_ns) is int
