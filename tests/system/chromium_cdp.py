@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import os
 import re
 import shutil
 import subprocess
@@ -103,6 +104,9 @@ class HeadlessChromium:
              f"--user-data-dir={self._profile.name}", "--window-size=1280,1000", "about:blank"],
             stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
             text=True,
+            # Its singleton socket directories (org.chromium.Chromium.*) go in the profile,
+            # removed with it, not in /tmp where every test run left some behind.
+            env={**os.environ, "TMPDIR": self._profile.name},
         )  # fmt: skip
         found = threading.Event()
         url: list[str] = []

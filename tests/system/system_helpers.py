@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import atexit
 import os
 import subprocess
 import threading
@@ -34,6 +35,7 @@ def shared_link_key() -> Path:
     path = Path(os.environ.get("TMPDIR", "/tmp")) / f"tablis-test-link-{os.getpid()}.key"
     if not path.exists():
         write_new_key(path)
+        atexit.register(path.unlink, missing_ok=True)  # a key does not outlive its tests
     return path
 
 
