@@ -27,6 +27,12 @@ connects a headless Foxglove client that subscribes to every channel
 received: the live view's cost with somebody watching (without a client
 it sends nothing).
 
+``--one-process`` (graph unilateral only) then runs the same chain in one
+process (:mod:`~tablis_teleop.benchmarks.one_process`: the nodes' stages in
+their per-cycle order, same scenario and duration, same checkout) and prints
+the graph's RTF over the one-process loop's: the node graph's overhead,
+measured side by side in one sitting.
+
 ``--checkout DIR`` runs another checkout of this project (a git worktree of
 an older commit, say) with this set-up's environment, for before/after
 numbers from one machine in one sitting.
@@ -125,7 +131,16 @@ def main(argv: list[str] | None = None) -> int:
         metavar="BAG",
         help="record the run (then also print the link delay seen in sim time)",
     )
+    ap.add_argument(
+        "--one-process",
+        action="store_true",
+        help="graph unilateral: then time the same chain in one process and print the RTF ratio",
+    )
     args = ap.parse_args(argv)
+    if args.one_process and args.graph != "unilateral":
+        print(f"timing: --one-process: only the unilateral chain has a one-process loop "
+              f"(graph {args.graph!r})", file=sys.stderr)  # fmt: skip
+        return 2
     if args.viewer and args.foxglove is None:
         print("timing: --viewer needs --foxglove PORT (the live view it watches)", file=sys.stderr)
         return 2
@@ -209,9 +224,41 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{'total':28s} {total_start:13.2f} {total:12.2f} {1000.0 * total / sim_s:15.0f}")
     if args.record is not None:
         _print_link_delay(args.record)
+    if args.one_process:
+        return _compare_one_process(args, float(summary["rtf"]), env, cwd)
     if args.viewer:
         return _report_viewer(viewer)
     return 0
+
+
+def _compare_one_process(args: argparse.Namespace, graph_rtf: float, env: dict[str, str],
+                         cwd: Path | None) -> int:  # fmt: skip
+    """Run the one-process loop on the graph's scenario and duration; print both RTFs."""
+    from tablis_teleop.benchmarks.one_process import RESULT_PREFIX
+
+    scenario = args.scenario or _graph_scenario(args.graph)
+    cmd = [sys.executable, "-m", "tablis_teleop.benchmarks.one_process",
+           "--scenario", scenario, "--duration", f"{args.duration:g}"]  # fmt: skip
+    done = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=cwd, check=False)
+    line = next((x for x in done.stdout.splitlines() if x.startswith(RESULT_PREFIX)), None)
+    rtf = re.search(r"\(RTF ([\d.]+)\)", line or "")
+    if done.returncode != 0 or rtf is None:
+        print(done.stdout[-2000:] + done.stderr[-2000:], file=sys.stderr)
+        print(f"timing: the one-process loop failed (exit {done.returncode})", file=sys.stderr)
+        return 1
+    print(line)
+    print(f"graph RTF / one-process RTF: {graph_rtf / float(rtf.group(1)):.2f} (goal >= 0.5)")
+    return 0
+
+
+def _graph_scenario(graph: str) -> str:
+    """The operator_tracker's scenario in ``graph`` (what its run drives without --scenario)."""
+    from tablis_teleop.orchestrator.graph import load_graph
+
+    for node in load_graph(graph).nodes:
+        if node.name == "operator_tracker" and node.params.get("source") == "scenario":
+            return str(node.params["scenario"])
+    raise SystemExit(f"timing: graph {graph}: no operator_tracker with a scenario")
 
 
 def _report_viewer(viewer: HeadlessViewer | None) -> int:

@@ -15,14 +15,19 @@ fraction of the stock executor's CPU per message) unless it has entities
 that executor does not serve (service clients), or ``TABLIS_EXECUTOR=stock``
 is set in the environment (for A/B measurements); then by rclpy's
 SingleThreadedExecutor.
+
+Profiling: with ``TABLIS_PROFILE_DIR`` set, each node's spin runs under
+cProfile and writes ``<dir>/<node name>.pstats`` when the node stops
+(``teleop bench timing --profile DIR`` sets it for a whole graph).
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -35,6 +40,7 @@ from tablis_teleop.nodes.executor import LeanExecutor, UnsupportedNode
 
 EXIT_CONFIG_ERROR = 2
 EXIT_FAILURE = 1
+PROFILE_DIR_ENV = "TABLIS_PROFILE_DIR"
 
 # Latest-sample streams: a late sample is worth less than the next one, so no
 # retransmission (as the thesis' ROS link ran in UDP mode).
@@ -115,6 +121,25 @@ def make_executor(node: Node) -> LeanExecutor | SingleThreadedExecutor:
     return executor
 
 
+@contextlib.contextmanager
+def _profiled(name: str) -> Iterator[None]:
+    """Profile the block with cProfile into $TABLIS_PROFILE_DIR/<name>.pstats when that is set."""
+    out_dir = os.environ.get(PROFILE_DIR_ENV)
+    if not out_dir:
+        yield
+        return
+    import cProfile
+
+    profile = cProfile.Profile()
+    profile.enable()
+    try:
+        yield
+    finally:
+        profile.disable()
+        os.makedirs(out_dir, exist_ok=True)
+        profile.dump_stats(os.path.join(out_dir, f"{name}.pstats"))
+
+
 def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None) -> int:
     """Run one node until shutdown; return the process exit code (see module docstring)."""
     # rclpy's default signal handlers turn SIGINT and SIGTERM (the
@@ -124,7 +149,8 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None) -> 
     try:
         node = factory()
         executor = make_executor(node)
-        executor.spin()
+        with _profiled(node.get_name()):
+            executor.spin()
     except ConfigError as exc:
         print(f"configuration error: {exc}", file=sys.stderr, flush=True)
         return EXIT_CONFIG_ERROR

@@ -42,3 +42,21 @@ def test_a_checkout_without_the_package_is_refused(tmp_path, capsys):
 def test_a_viewer_without_a_live_view_is_refused(capsys):
     assert timing.main(["--viewer"]) == 2
     assert "--viewer needs --foxglove" in capsys.readouterr().err
+
+
+def test_one_process_is_refused_for_a_graph_without_a_one_process_loop(capsys):
+    assert timing.main(["--graph", "bilateral_local", "--one-process"]) == 2
+    assert "only the unilateral chain" in capsys.readouterr().err
+
+
+def test_one_process_runs_the_graphs_own_scenario():
+    assert timing._graph_scenario("unilateral") == "standing_idle"
+
+
+def test_the_one_process_loop_reports_its_rtf_and_cpu(capsys):
+    from tablis_teleop.benchmarks import one_process
+
+    assert one_process.main(["--scenario", "standing_idle", "--duration", "0.1"]) == 0
+    line = capsys.readouterr().out.strip()
+    assert line.startswith(f"{one_process.RESULT_PREFIX} (standing_idle), 0.10 s sim in ")
+    assert "(RTF " in line and "ms / sim s" in line and "fell" not in line
