@@ -56,14 +56,15 @@ import time
 from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
+from builtin_interfaces.msg import Time as TimeMsg
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from tablis_interfaces.msg import LimbWrenches, SlaveGroundTruth, SlaveSensors, WholeBodyCommand
 
 from sim.grasp import grasp_between_hands, grasp_forces_n
-from sim.world import HumanoidWorld, WorldConfig
-from tablis_teleop.conversions import append_stage, time_from_ns
+from sim.world import NS_PER_S, HumanoidWorld, WorldConfig
+from tablis_teleop.conversions import append_stage
 from tablis_teleop.core.config import param
 from tablis_teleop.core.errors import ConfigError, InputRejected
 from tablis_teleop.core.types import LimbWrench
@@ -77,7 +78,9 @@ from tablis_teleop.nodes.lockstep import (
 )
 from tablis_teleop.nodes.messaging import publisher, subscribe
 from tablis_teleop.nodes.params import declare_params
-from tablis_teleop.wire import from_msg, to_msg
+from tablis_teleop.wire import from_msg, light_class, to_msg
+
+_LIGHT_CLOCK, _LIGHT_TIME = light_class(ClockMsg), light_class(TimeMsg)
 
 SENSORS_TOPIC = "/slave/sensors"
 GROUND_TRUTH_TOPIC = "/slave/ground_truth"
@@ -287,7 +290,10 @@ class HumanoidSimNode(Node):
     def _publish(self) -> None:
         stamp_ns = self._stamp_ns()
         if self._clock_pub is not None:
-            self._clock_pub.publish(ClockMsg(clock=time_from_ns(stamp_ns)))
+            # A light message (wire): rclpy's per-message conversion cost more than the
+            # publish itself, once per sim step.
+            sec, nanosec = divmod(stamp_ns, NS_PER_S)
+            self._clock_pub.publish(_LIGHT_CLOCK(clock=_LIGHT_TIME(sec=sec, nanosec=nanosec)))
         sensors = self.world.sensors()
         if self._grasp:
             sensors = self._with_grasp_wrenches(sensors)

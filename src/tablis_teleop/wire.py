@@ -277,6 +277,31 @@ def _write_many(values: Any, elem: str, length: int | None, out: bytearray) -> N
             encode(value, out)
 
 
+# string[] fields repeat from message to message (joint names): their decoded lists,
+# keyed by the field's bytes. Bounded so a stream of ever-new names cannot grow it.
+_STRINGS_CACHE: dict[bytes, tuple[str, ...]] = {}
+_STRINGS_CACHE_SIZE = 256
+
+
+def _read_strings(b: memoryview, o: int, n: int) -> tuple[list[str], int]:
+    """``n`` CDR strings from ``o``: the lengths are walked, the text decoded once per content."""
+    start = o
+    for _ in range(n):
+        o += (-o) & 3
+        o += 4 + struct.unpack_from("<I", b, o)[0]
+    key = bytes(b[start:o])
+    found = _STRINGS_CACHE.get(key)
+    if found is None:
+        values, p = [], start
+        for _ in range(n):
+            value, p = _read_string(b, p)
+            values.append(value)
+        if len(_STRINGS_CACHE) >= _STRINGS_CACHE_SIZE:
+            _STRINGS_CACHE.clear()
+        found = _STRINGS_CACHE[key] = tuple(values)
+    return list(found), o
+
+
 def _read_many(b: memoryview, o: int, elem: str, length: int | None) -> tuple[Any, int]:
     n = length
     if n is None:
@@ -293,9 +318,7 @@ def _read_many(b: memoryview, o: int, elem: str, length: int | None) -> tuple[An
         return values, o + n * size
     items = []
     if elem == "string" or _BOUNDED_STRING.match(elem):
-        for _ in range(n):
-            value, o = _read_string(b, o)
-            items.append(value)
+        return _read_strings(b, o, n)
     else:
         decode = codec(elem).decode_from
         for _ in range(n):

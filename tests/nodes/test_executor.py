@@ -76,6 +76,26 @@ def test_subscriptions_plain_and_raw_timers_and_publishing(ros, echo):
     assert _spin_both(ros, lean, lambda: node.ticks >= 3)
 
 
+def test_entities_made_or_destroyed_while_spinning_are_served_from_the_next_wait(ros, echo):
+    """The executor keeps its entity lists between waits; rclpy's wake() renews them."""
+    node, lean = echo
+    assert node.executor is lean
+    late: list[int] = []
+    pub = ros.publisher(Int32, "/late_in")
+    lean.spin_once(timeout_sec=0.01)  # lists built without /late_in
+    sub = node.create_subscription(Int32, "/late_in", lambda m: late.append(m.data), 20)
+    assert _spin_both(ros, lean, lambda: pub.get_subscription_count() == 1)
+    pub.publish(Int32(data=7))
+    assert _spin_both(ros, lean, lambda: late == [7])
+    node.destroy_subscription(sub)
+    pub.publish(Int32(data=8))
+    in_pub = ros.publisher(Int32, "/in")
+    assert _spin_both(ros, lean, lambda: in_pub.get_subscription_count() == 2)
+    in_pub.publish(Int32(data=1))
+    assert _spin_both(ros, lean, lambda: len(node.raw) == 1)  # the others are still served
+    assert late == [7]
+
+
 def test_a_batching_executor_drains_every_queued_message_in_one_wake_up(ros):
     node = _Echo(context=ros.context)
     lean = LeanExecutor(batch_period_s=0.01)

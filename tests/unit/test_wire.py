@@ -139,3 +139,25 @@ def test_light_messages_keep_constants_and_refuse_unknown_fields():
 def test_a_big_endian_or_foreign_buffer_is_refused():
     with pytest.raises(ValueError, match="little-endian"):
         wire.decode(b"\x00\x00\x00\x00\x01", "std_msgs/msg/Bool")
+
+
+def test_repeated_string_lists_decode_equal_and_independent():
+    """string[] fields are decoded once per content (joint names): each message gets its own list."""
+    names = [f"joint_{k}" for k in range(40)]
+    raw = serialize_message(JointState(name=names, position=[0.5] * 40))
+    first, second = (
+        wire.decode(raw, "sensor_msgs/msg/JointState"),
+        wire.decode(raw, "sensor_msgs/msg/JointState"),
+    )
+    assert first.name == second.name == names
+    first.name.append("mutated")
+    assert second.name == names
+    assert wire.decode(raw, "sensor_msgs/msg/JointState").name == names
+    other = serialize_message(JointState(name=["a", "", "ü" * 3], position=[1.0, 2.0, 3.0]))
+    decoded = wire.decode(other, "sensor_msgs/msg/JointState")
+    assert decoded.name == ["a", "", "ü" * 3]
+    np.testing.assert_array_equal(decoded.position, [1.0, 2.0, 3.0])
+    for k in range(3 * wire._STRINGS_CACHE_SIZE):  # ever-new names: the cache stays bounded
+        one = serialize_message(JointState(name=[f"n{k}"], position=[0.0]))
+        assert wire.decode(one, "sensor_msgs/msg/JointState").name == [f"n{k}"]
+    assert len(wire._STRINGS_CACHE) <= wire._STRINGS_CACHE_SIZE

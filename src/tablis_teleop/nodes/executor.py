@@ -76,9 +76,12 @@ class LeanExecutor:
         self._sigint: SignalHandlerGuardCondition | None = None
         self._shape: tuple[int, int, int, int] = (-1, -1, -1, -1)
         self._wait_set = None
+        self._entities: tuple[list, list, list, list] | None = None
 
     def add_node(self, node: Node) -> None:
         """Serve ``node``; raises UnsupportedNode when it has clients or waitables."""
+        if node is self._node:
+            return  # rclpy's ``node.executor = self`` (below) calls back here
         if any(True for _ in node.clients):
             raise UnsupportedNode(f"{node.get_name()}: has service clients")
         extra = [w for w in node.waitables if not isinstance(w, EventHandler)]
@@ -89,6 +92,20 @@ class LeanExecutor:
             raise UnsupportedNode(f"{node.get_name()}: has coroutine callbacks")
         self._node = node
         self._sigint = SignalHandlerGuardCondition(node.context)
+        self._entities = None
+        # As the node's executor, rclpy calls wake() whenever an entity is created or
+        # destroyed: the entity lists are rebuilt then, not on every wait.
+        node.executor = self
+
+    def remove_node(self, node: Node) -> None:
+        """Stop serving ``node`` (rclpy calls this when the node moves to another executor)."""
+        if node is self._node:
+            self._node = None
+            self._entities = None
+
+    def wake(self) -> None:
+        """An entity of the node was created or destroyed: rebuild the lists at the next wait."""
+        self._entities = None
 
     def spin(self) -> None:
         """Serve callbacks until the context shuts down."""
@@ -110,18 +127,11 @@ class LeanExecutor:
         so a caller may hold either kind.
         """
         node = self._node
-        subs, timers, services = list(node.subscriptions), list(node.timers), list(node.services)
-        events = [
-            w
-            for w in node.waitables
-            if isinstance(w, EventHandler) and w.event_type not in _UNSERVED_EVENTS
-        ]
-        shape = (len(subs), len(timers), len(services), len(events))
-        if shape != self._shape:  # an entity was added or destroyed: size a new wait set
-            self._wait_set = _rclpy.WaitSet(
-                shape[0], 1, shape[1], 0, shape[2], shape[3], node.context.handle
-            )
-            self._shape = shape
+        if node is None:
+            raise RuntimeError("LeanExecutor.spin_once: no node added")
+        if self._entities is None:
+            self._entities = self._collect(node)
+        subs, timers, services, events = self._entities
         ws = self._wait_set
         ws.clear_entities()
         for sub in subs:
@@ -161,6 +171,22 @@ class LeanExecutor:
                     request, header = srv.handle.service_take_request(srv.srv_type.Request)
                     if header is not None:
                         srv.send_response(srv.callback(request, srv.srv_type.Response()), header)
+
+    def _collect(self, node: Node) -> tuple[list, list, list, list]:
+        """The node's entities to wait on, with a wait set sized for them."""
+        subs, timers, services = list(node.subscriptions), list(node.timers), list(node.services)
+        events = [
+            w
+            for w in node.waitables
+            if isinstance(w, EventHandler) and w.event_type not in _UNSERVED_EVENTS
+        ]
+        shape = (len(subs), len(timers), len(services), len(events))
+        if shape != self._shape:
+            self._wait_set = _rclpy.WaitSet(
+                shape[0], 1, shape[1], 0, shape[2], shape[3], node.context.handle
+            )
+            self._shape = shape
+        return subs, timers, services, events
 
     @staticmethod
     def _take(sub: Subscription) -> bool:

@@ -41,10 +41,11 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field, replace
 
+import numpy as np
 from rclpy.node import Node
 from tablis_interfaces.msg import IkState, TeleopMode, WholeBodyCommand, WholeBodyTargets
 
-from tablis_teleop.conversions import append_stage, header, trace_to_msg
+from tablis_teleop.conversions import append_stage
 from tablis_teleop.core.config import param
 from tablis_teleop.core.errors import InputRejected
 from tablis_teleop.core.kinematics.dual_arm import DualArmConfig
@@ -65,7 +66,9 @@ from tablis_teleop.nodes.lockstep import (
 from tablis_teleop.nodes.messaging import publisher, subscribe
 from tablis_teleop.nodes.params import declare_params
 from tablis_teleop.nodes.teleop_mode import MODE_QOS, MODE_TOPIC
-from tablis_teleop.wire import from_msg, to_msg
+from tablis_teleop.wire import from_msg, light_class, light_conversions, to_msg
+
+_LIGHT_IK_STATE = light_class(IkState)
 
 TARGETS_TOPIC = "/slave/assisted_targets"
 COMMAND_TOPIC = "/slave/whole_body_command"
@@ -162,18 +165,20 @@ class IkSmootherNode(Node):
         self.dual_arm_on = bool(mode.dual_arm)
 
     def _publish_state(self, stamp_ns, out, compute_s, trace) -> None:
+        # A light message (wire): cheaper than building the rclpy one every cycle.
         names = sorted(out.ik.residuals)
-        msg = IkState(
+        light = light_conversions()
+        msg = _LIGHT_IK_STATE(
+            header=light.header(stamp_ns), trace=light.trace_to_msg(trace),
             constraint_names=names,
-            position_residual_m=[float(out.ik.residuals[n].position_m) for n in names],
-            rotation_residual_rad=[float(out.ik.residuals[n].rotation_rad) for n in names],
+            position_residual_m=np.array([out.ik.residuals[n].position_m for n in names], float),
+            rotation_residual_rad=np.array([out.ik.residuals[n].rotation_rad for n in names],
+                                           float),
             iterations=int(out.ik.iterations), converged=bool(out.ik.converged),
             joints_at_limit=int(out.ik.joints_at_limit),
             spline_duration_s=float(out.spline_duration_s), compute_time_s=float(compute_s),
             rejected_inputs=self.rejections.count,
         )  # fmt: skip
-        msg.header = header(stamp_ns)
-        msg.trace = trace_to_msg(trace)
         self._state_pub.publish(msg)
 
 
