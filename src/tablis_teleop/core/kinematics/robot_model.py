@@ -650,8 +650,8 @@ def build_robot(config: RobotConfig, yaml_path: Path, share_dir: Path | None = N
                 source,
                 "urdf",
                 config.urdf,
-                f"joint {name} has {joint.nq} position and {joint.nv} velocity coordinates "
-                "(only 1-DOF revolute or prismatic joints are driven); lock it (locked_joints)",
+                f"joint {name} has {joint.nq} position coordinates, not 1 (only revolute and "
+                f"prismatic joints are driven; continuous ones have 2); lock it (locked_joints)",
             )
         lower = full.lowerPositionLimit[joint.idx_q]
         upper = full.upperPositionLimit[joint.idx_q]

@@ -27,6 +27,7 @@ from tablis_teleop.core.kinematics.robot_model import (
     load_robot,
     load_robot_config,
     replace_config,
+    sole_box_m,
 )
 from tablis_teleop.core.kinematics.smoother import SmootherConfig, SplineSmoother, spline_step
 from tablis_teleop.core.kinematics.whole_body_ik import (
@@ -375,8 +376,8 @@ def test_a_multi_dof_urdf_joint_must_be_locked_and_the_error_names_the_file(
     error = info.value
     assert (error.source, error.key, error.value) == (str(path), "urdf", str(urdf))
     assert error.reason == (
-        "joint head_2_joint has 4 position and 3 velocity coordinates (only 1-DOF revolute or "
-        "prismatic joints are driven); lock it (locked_joints)"
+        "joint head_2_joint has 4 position coordinates, not 1 (only revolute and prismatic joints "
+        "are driven; continuous ones have 2); lock it (locked_joints)"
     )
     talos_yaml["locked_joints"] = [*talos_yaml["locked_joints"], "head_2_joint"]
     robot = load_robot(write_robot_yaml(talos_yaml))
@@ -493,3 +494,15 @@ def test_the_acceleration_filter_returns_float64_whatever_the_sample_type() -> N
         got = wide.step(np.array(x, dtype=np.longdouble), dt)
         assert got.dtype == np.float64
         np.testing.assert_array_equal(got, expected)
+
+
+def test_the_sole_box_is_the_right_soles_bounds_in_x_then_y(
+    talos_yaml: dict[str, Any], write_robot_yaml: WriteYaml
+) -> None:
+    """An off-centre, non-square right sole: x min, x max, y min, y max, each its own value."""
+    talos_yaml["sole_polygons_m"]["right_foot"] = [
+        [-0.09, -0.07], [0.14, -0.06], [0.13, 0.05], [-0.08, 0.04]
+    ]  # fmt: skip
+    box = sole_box_m(load_robot_config(write_robot_yaml(talos_yaml)))
+    assert box == (-0.09, 0.14, -0.07, 0.05)
+    assert all(type(v) is float for v in box)
