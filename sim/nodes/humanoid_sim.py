@@ -78,14 +78,21 @@ from tablis_teleop.nodes.lockstep import (
 )
 from tablis_teleop.nodes.messaging import publisher, subscribe
 from tablis_teleop.nodes.params import declare_params
+from tablis_teleop.topics import (
+    CLOCK,
+    SLAVE_GROUND_TRUTH,
+    SLAVE_JOINT_COMMAND,
+    SLAVE_LIMB_WRENCHES,
+    SLAVE_SENSORS,
+)
 from tablis_teleop.wire import from_msg, light_class, to_msg
 
 _LIGHT_CLOCK, _LIGHT_TIME = light_class(ClockMsg), light_class(TimeMsg)
 
-SENSORS_TOPIC = "/slave/sensors"
-GROUND_TRUTH_TOPIC = "/slave/ground_truth"
-LIMB_WRENCHES_TOPIC = "/slave/limb_wrenches"
-JOINT_COMMAND_TOPIC = "/slave/joint_command"
+SENSORS_TOPIC = SLAVE_SENSORS
+GROUND_TRUTH_TOPIC = SLAVE_GROUND_TRUTH
+LIMB_WRENCHES_TOPIC = SLAVE_LIMB_WRENCHES
+JOINT_COMMAND_TOPIC = SLAVE_JOINT_COMMAND
 
 
 @dataclass(frozen=True)
@@ -157,7 +164,7 @@ class HumanoidSimNode(Node):
         # Limb wrenches cross the link to the master: a deep history (nodes/lockstep.py).
         wrench_qos = LINK_QOS if lockstep else STREAM_QOS
         self._wrenches_pub = publisher(self, LimbWrenches, LIMB_WRENCHES_TOPIC, wrench_qos)
-        self._clock_pub = publisher(self, ClockMsg, "/clock", qos) if lockstep else None
+        self._clock_pub = publisher(self, ClockMsg, CLOCK, qos) if lockstep else None
         subscribe(self, WholeBodyCommand, JOINT_COMMAND_TOPIC, self._on_command, qos)
         if lockstep:
             release_sim_clock(self)  # the sim's own time is world.t_ns

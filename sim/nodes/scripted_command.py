@@ -34,6 +34,7 @@ from tablis_teleop.core.stages.ik import IkStage
 from tablis_teleop.nodes.base import run_node, wall_ns
 from tablis_teleop.nodes.lockstep import stream_qos
 from tablis_teleop.nodes.params import declare_params
+from tablis_teleop.topics import SLAVE_SENSORS, SLAVE_WHOLE_BODY_COMMAND
 
 
 @dataclass(frozen=True)
@@ -61,8 +62,8 @@ class ScriptedCommandNode(Node):
         self._first_ns: int | None = None
         self._last_ns: int | None = None
         qos = stream_qos(self)
-        self._pub = self.create_publisher(WholeBodyCommand, "/slave/whole_body_command", qos)
-        self.create_subscription(SlaveSensors, "/slave/sensors", self._on_sensors, qos)
+        self._pub = self.create_publisher(WholeBodyCommand, SLAVE_WHOLE_BODY_COMMAND, qos)
+        self.create_subscription(SlaveSensors, SLAVE_SENSORS, self._on_sensors, qos)
         self.get_logger().info(f"motion {self.config.motion.name!r} on {self.robot.config.name}")
 
     def _on_sensors(self, msg: SlaveSensors) -> None:

@@ -27,6 +27,8 @@ import argparse
 import os
 import time
 
+from tablis_teleop.topics import CLOCK, TELEOP_SET_MODE
+
 MODES = ("IDLE", "SYNC", "DUAL_ARM", "UNKNOWN_TERRAIN", "HOLD", "ESTOP")
 OPTIONS = ("DUAL_ARM", "UNKNOWN_TERRAIN")  # switched on / off (``enable``); the rest are states
 
@@ -37,13 +39,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--off", action="store_true", help="switch the option off (DUAL_ARM, "
                         "UNKNOWN_TERRAIN)")  # fmt: skip
     parser.add_argument("--at-s", type=float, default=None, help="wait for this sim time first")
-    parser.add_argument("--clock-topic", default="/clock", help="the slave's clock (for --at-s)")
+    parser.add_argument("--clock-topic", default=CLOCK, help="the slave's clock (for --at-s)")
     parser.add_argument("--timeout-s", type=float, default=60.0, help="wall s to wait in all")
     parser.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID of the graph")
 
 
 def request_mode(mode: str, enable: bool, at_s: float | None = None, timeout_s: float = 60.0,
-                 clock_topic: str = "/clock") -> int:  # fmt: skip
+                 clock_topic: str = CLOCK) -> int:  # fmt: skip
     """Call /teleop/set_mode (once the clock reaches ``at_s``); print the answer; 0 iff ok."""
     import rclpy
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -62,7 +64,7 @@ def request_mode(mode: str, enable: bool, at_s: float | None = None, timeout_s: 
     qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                      reliability=ReliabilityPolicy.BEST_EFFORT)  # fmt: skip
     node.create_subscription(Clock, clock_topic, on_clock, qos)
-    client = node.create_client(SetTeleopMode, "/teleop/set_mode")
+    client = node.create_client(SetTeleopMode, TELEOP_SET_MODE)
     deadline = time.monotonic() + timeout_s
     try:
         while at_s is not None and now["t_s"] < at_s and time.monotonic() < deadline:

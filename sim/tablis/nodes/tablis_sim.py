@@ -105,13 +105,20 @@ from tablis_teleop.nodes.lockstep import (
 )
 from tablis_teleop.nodes.messaging import publisher, subscribe
 from tablis_teleop.nodes.params import declare_params
+from tablis_teleop.topics import (
+    CLOCK,
+    MASTER_JOINT_STATES,
+    MASTER_JOINT_TORQUE_COMMAND,
+    MASTER_STATE,
+    MASTER_VIRTUAL_OPERATOR,
+)
 from tablis_teleop.wire import to_msg
 
-CLOCK_TOPIC = "/clock"
-JOINT_STATE_TOPIC = "/master/joint_states"
-COMMAND_TOPIC = "/master/joint_torque_command"
-OPERATOR_TOPIC = "/master/virtual_operator"
-MASTER_STATE_TOPIC = "/master/state"
+CLOCK_TOPIC = CLOCK
+JOINT_STATE_TOPIC = MASTER_JOINT_STATES
+COMMAND_TOPIC = MASTER_JOINT_TORQUE_COMMAND
+OPERATOR_TOPIC = MASTER_VIRTUAL_OPERATOR
+MASTER_STATE_TOPIC = MASTER_STATE
 # The pace clock is latest-value: best effort (matches any /clock publisher), shallow.
 PACE_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.BEST_EFFORT
@@ -129,7 +136,7 @@ class TablisSimConfig:
     mode: str = param(
         "lockstep", "lockstep (sim owns /clock) or realtime", choices=("lockstep", "realtime")
     )
-    clock_topic: str = param("/clock", "lockstep: where the sim publishes its clock")
+    clock_topic: str = param(CLOCK, "lockstep: where the sim publishes its clock")
     pace_clock_topic: str = param(
         "", "lockstep: do not step beyond this clock's time + max_lead_s ('' = no pacing)"
     )

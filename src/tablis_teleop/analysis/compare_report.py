@@ -26,6 +26,12 @@ from tablis_teleop.analysis.recording import Recording, expected_messages
 from tablis_teleop.analysis.report import measure, progress_display
 from tablis_teleop.analysis.run_config import real_time_factor, summary_rows
 from tablis_teleop.analysis.tables import CompareRow, compare_rows
+from tablis_teleop.topics import (
+    MASTER_HAPTIC_STATE,
+    MASTER_STATE,
+    OPERATOR_TARGETS,
+    SLAVE_BALANCE_STATE,
+)
 
 # A signal: (time s, values) of a recording, or None when it does not have it.
 Signal = Callable[[Recording], "tuple[np.ndarray, np.ndarray] | None"]
@@ -77,22 +83,22 @@ class Overlay:
 
 OVERLAYS = (
     Overlay("operator_com", "Operator COM target", (
-        ("COM x", "x (m)", topic_signal("/operator/targets", "com", 0)),
-        ("COM y", "y (m)", topic_signal("/operator/targets", "com", 1)))),
+        ("COM x", "x (m)", topic_signal(OPERATOR_TARGETS, "com", 0)),
+        ("COM y", "y (m)", topic_signal(OPERATOR_TARGETS, "com", 1)))),
     Overlay("balance_margins", "DCM and CCM margins inside the PSR (> 0 inside)", (
-        ("extended DCM margin", "margin (m)", topic_signal("/slave/balance_state",
+        ("extended DCM margin", "margin (m)", topic_signal(SLAVE_BALANCE_STATE,
                                                            "dcm_margin_m")),
-        ("CCM margin", "margin (m)", topic_signal("/slave/balance_state", "ccm_margin_m")))),
+        ("CCM margin", "margin (m)", topic_signal(SLAVE_BALANCE_STATE, "ccm_margin_m")))),
     Overlay("slave_feet", "Slave foot heights (FK)", (
         ("left foot z", "z (m)", motion_signal("left_foot", 2)),
         ("right foot z", "z (m)", motion_signal("right_foot", 2)))),
     Overlay("fed_back_force", "Shaped fed-back hand force |f_slave|", (
-        ("left hand", "force (N)", topic_signal("/master/haptic_state", "left_hand_f_slave_n")),
+        ("left hand", "force (N)", topic_signal(MASTER_HAPTIC_STATE, "left_hand_f_slave_n")),
         ("right hand", "force (N)",
-         topic_signal("/master/haptic_state", "right_hand_f_slave_n")))),
+         topic_signal(MASTER_HAPTIC_STATE, "right_hand_f_slave_n")))),
     Overlay("master_feet", "Master feet on the virtual floor", (
-        ("left foot z", "z (m)", topic_signal("/master/state", "left_foot", 2)),
-        ("right foot z", "z (m)", topic_signal("/master/state", "right_foot", 2)))),
+        ("left foot z", "z (m)", topic_signal(MASTER_STATE, "left_foot", 2)),
+        ("right foot z", "z (m)", topic_signal(MASTER_STATE, "right_foot", 2)))),
     Overlay("delay", "Delay-prober round trip", (
         ("master segment", "round trip (ms)", delay_signal("master")),
         ("slave segment", "round trip (ms)", delay_signal("slave")))),

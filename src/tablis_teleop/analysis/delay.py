@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from tablis_teleop.analysis.bags import read_topics
+from tablis_teleop.topics import DELAY_COMPLETED, DELAY_STATISTICS
 
 # Thesis 5.3.2 (Fig 5.4-5.6): mean round trip master ~3 ms, slave ~4 ms with
 # one Wi-Fi hop (ping ~2 ms); iperf load raises the slave delay while on;
@@ -55,7 +56,7 @@ class DelaySamples:
                 "loss": (self.lost / due) if due else 0.0}  # fmt: skip
 
 
-DELAY_TOPICS = ("/delay/completed", "/delay/statistics")
+DELAY_TOPICS = (DELAY_COMPLETED, DELAY_STATISTICS)
 
 
 def load_delay_samples(bag: Path, clock: str = "wall") -> dict[str, DelaySamples]:
@@ -89,7 +90,7 @@ def delay_samples(
     lost: dict[str, int] = {}
     t0 = None
     for topic, msg in messages:
-        if topic == "/delay/completed":
+        if topic == DELAY_COMPLETED:
             got = _round_trip(msg, clock)
             if got is None:
                 continue

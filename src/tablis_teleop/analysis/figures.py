@@ -21,6 +21,18 @@ from tablis_teleop.analysis.recording import LIMBS, Recording
 from tablis_teleop.analysis.run_config import link_name, wall_to_sim
 from tablis_teleop.analysis.shaping_response import plot_shaping_response, run_shapings
 from tablis_teleop.analysis.signals import resample
+from tablis_teleop.topics import (
+    MASTER_HAPTIC_STATE,
+    MASTER_STATE,
+    OPERATOR_TARGETS,
+    SLAVE_ASSISTED_TARGETS,
+    SLAVE_BALANCE_STATE,
+    SLAVE_FLOOR_HEIGHTS,
+    SLAVE_LIMB_WRENCHES,
+    SLAVE_SENSORS,
+    SLAVE_STABILIZER_STATE,
+    SLAVE_WHOLE_BODY_COMMAND,
+)
 
 DPI = 100
 
@@ -52,8 +64,8 @@ def _save(fig: Figure, path: Path) -> None:
 
 def com_dcm_psr(rec: Recording, path: Path) -> None:
     """COM, extended DCM and CCM over the predicted support region (Fig 3.4, 3.16)."""
-    _need(rec, "/slave/balance_state")
-    b = rec.series["/slave/balance_state"]
+    _need(rec, SLAVE_BALANCE_STATE)
+    b = rec.series[SLAVE_BALANCE_STATE]
     fig = Figure(figsize=(10, 4.2))
     ax, ax_m = fig.add_subplot(1, 2, 1), fig.add_subplot(1, 2, 2)
     regions = b["support_region"]
@@ -65,12 +77,12 @@ def com_dcm_psr(rec: Recording, path: Path) -> None:
                     alpha=0.3 + 0.7 * k / max(1, len(regions) - 1))  # fmt: skip
     ax.plot([], [], color="0.6", lw=0.8, label="PSR (darker: later)")
     for key, style in (("com", "C0-"), ("extended_dcm", "C3-"), ("ccm", "C2-")):
-        p = rec.col("/slave/balance_state", key)
+        p = rec.col(SLAVE_BALANCE_STATE, key)
         ax.plot(p[:, 0], p[:, 1], style, lw=1, label=key.replace("_", " ").upper())
     ax.set(xlabel="x (m)", ylabel="y (m)", title="COM / DCM / CCM and the PSR", aspect="equal")
     t = b["t_s"]
     for key in ("dcm_margin_m", "ccm_margin_m", "zmp_ref_margin_m"):
-        ax_m.plot(t, rec.col("/slave/balance_state", key), lw=1, label=key[:-9].replace("_", " "))
+        ax_m.plot(t, rec.col(SLAVE_BALANCE_STATE, key), lw=1, label=key[:-9].replace("_", " "))
     ax_m.axhline(0.0, color="k", lw=0.8)
     ax_m.set(xlabel=_t(rec), ylabel="margin inside PSR (m)", title="margins (> 0 inside)")
     _save(fig, path)
@@ -78,19 +90,19 @@ def com_dcm_psr(rec: Recording, path: Path) -> None:
 
 def command_vs_target(rec: Recording, path: Path) -> None:
     """COM of the operator target, the assisted target and the smoothed command (Fig 3.8)."""
-    command = next((t for t in ("/slave/whole_body_command", "/slave/stabilizer_state")
+    command = next((t for t in (SLAVE_WHOLE_BODY_COMMAND, SLAVE_STABILIZER_STATE)
                     if rec.has(t, 2)), None)  # fmt: skip
     if command is None:
         raise FigureSkipped("no /slave/whole_body_command or /slave/stabilizer_state in the bag")
-    _need(rec, "/operator/targets")
+    _need(rec, OPERATOR_TARGETS)
     fig = Figure(figsize=(10, 4.2))
     for i, axis in enumerate("xy"):
         ax = fig.add_subplot(1, 2, i + 1)
-        ax.plot(rec.col("/operator/targets", "t_s"), rec.col("/operator/targets", "com")[:, i],
+        ax.plot(rec.col(OPERATOR_TARGETS, "t_s"), rec.col(OPERATOR_TARGETS, "com")[:, i],
                 lw=1, label="operator target")  # fmt: skip
-        if rec.has("/slave/assisted_targets", 2):
-            ax.plot(rec.col("/slave/assisted_targets", "t_s"),
-                    rec.col("/slave/assisted_targets", "com")[:, i], lw=1,
+        if rec.has(SLAVE_ASSISTED_TARGETS, 2):
+            ax.plot(rec.col(SLAVE_ASSISTED_TARGETS, "t_s"),
+                    rec.col(SLAVE_ASSISTED_TARGETS, "com")[:, i], lw=1,
                     label="assisted target")  # fmt: skip
         ax.plot(rec.col(command, "t_s"), rec.col(command, "com_ref")[:, i], lw=1,
                 label=f"command ({command.rsplit('/', 1)[-1]})")  # fmt: skip
@@ -133,19 +145,19 @@ def _actual_or_skip(rec: Recording):
 
 def master_vs_slave(rec: Recording, path: Path) -> None:
     """Operator (master) targets against the slave's feet height and hands (Fig 6.2-6.4)."""
-    _need(rec, "/operator/targets")
+    _need(rec, OPERATOR_TARGETS)
     motion = _actual_or_skip(rec)
-    t_op = rec.col("/operator/targets", "t_s")
+    t_op = rec.col(OPERATOR_TARGETS, "t_s")
     fig = Figure(figsize=(10, 7))
     for i, foot in enumerate(("left_foot", "right_foot")):
         ax = fig.add_subplot(3, 2, i + 1)
-        ax.plot(t_op, rec.col("/operator/targets", foot)[:, 2], lw=1, label="master target")
+        ax.plot(t_op, rec.col(OPERATOR_TARGETS, foot)[:, 2], lw=1, label="master target")
         ax.plot(motion.t_s, motion.frames_m[foot][:, 2], lw=1, label="slave")
         ax.set(xlabel=_t(rec), ylabel="z (m)", title=f"{foot.replace('_', ' ')} height")
     for i, hand in enumerate(("left_hand", "right_hand")):
         for j, axis in enumerate("xz"):
             ax = fig.add_subplot(3, 2, 3 + 2 * j + i)
-            ax.plot(t_op, rec.col("/operator/targets", hand)[:, "xyz".index(axis)], lw=1,
+            ax.plot(t_op, rec.col(OPERATOR_TARGETS, hand)[:, "xyz".index(axis)], lw=1,
                     label="master target")  # fmt: skip
             ax.plot(motion.t_s, motion.frames_m[hand][:, "xyz".index(axis)], lw=1, label="slave")
             ax.set(xlabel=_t(rec), ylabel=f"{axis} (m)",
@@ -155,18 +167,18 @@ def master_vs_slave(rec: Recording, path: Path) -> None:
 
 def foot_force_floor(rec: Recording, path: Path) -> None:
     """Slave foot Fz and the detected floor heights (Fig 6.7, unknown step)."""
-    _need(rec, "/slave/sensors")
+    _need(rec, SLAVE_SENSORS)
     fig = Figure(figsize=(10, 5))
     ax_f, ax_h = fig.add_subplot(2, 1, 1), fig.add_subplot(2, 1, 2)
-    t = rec.col("/slave/sensors", "t_s")
+    t = rec.col(SLAVE_SENSORS, "t_s")
     for foot in ("left_foot", "right_foot"):
-        ax_f.plot(t, rec.col("/slave/sensors", f"{foot}_force_n")[:, 2], lw=1,
+        ax_f.plot(t, rec.col(SLAVE_SENSORS, f"{foot}_force_n")[:, 2], lw=1,
                   label=f"{foot.replace('_', ' ')} Fz")  # fmt: skip
     ax_f.set(ylabel="Fz (N)", title="slave sole normal force")
-    if rec.has("/slave/floor_heights", 2):
+    if rec.has(SLAVE_FLOOR_HEIGHTS, 2):
         for side in ("left", "right"):
-            ax_h.step(rec.col("/slave/floor_heights", "t_s"),
-                      rec.col("/slave/floor_heights", f"{side}_floor_height_m"), where="post",
+            ax_h.step(rec.col(SLAVE_FLOOR_HEIGHTS, "t_s"),
+                      rec.col(SLAVE_FLOOR_HEIGHTS, f"{side}_floor_height_m"), where="post",
                       lw=1, label=f"{side} floor (detected)")  # fmt: skip
     if rec.motion is not None:
         for foot in ("left_foot", "right_foot"):
@@ -181,7 +193,7 @@ def foot_force_floor(rec: Recording, path: Path) -> None:
 
 def hand_forces(rec: Recording, path: Path) -> None:
     """Slave hand forces and the internal force between the hands (Fig 6.14, 6.18)."""
-    source = next((t for t in ("/slave/sensors", "/slave/limb_wrenches") if rec.has(t, 2)), None)
+    source = next((t for t in (SLAVE_SENSORS, SLAVE_LIMB_WRENCHES) if rec.has(t, 2)), None)
     if source is None:
         raise FigureSkipped("no /slave/sensors or /slave/limb_wrenches in the bag")
     t = rec.col(source, "t_s")
@@ -209,16 +221,16 @@ def hand_forces(rec: Recording, path: Path) -> None:
 
 def feedback_shaping(rec: Recording, path: Path) -> None:
     """Shaped fed-back force (HapticState f_slave) against the raw slave force (Fig 5.11)."""
-    _need(rec, "/master/haptic_state")
+    _need(rec, MASTER_HAPTIC_STATE)
     fig = Figure(figsize=(10, 6))
     for i, limb in enumerate(LIMBS):
         ax = fig.add_subplot(2, 2, i + 1)
-        if rec.has("/slave/limb_wrenches", 2):
-            raw = rec.col("/slave/limb_wrenches", f"{limb}_force_n")
-            t_raw = rec.col("/slave/limb_wrenches", "t_s")
+        if rec.has(SLAVE_LIMB_WRENCHES, 2):
+            raw = rec.col(SLAVE_LIMB_WRENCHES, f"{limb}_force_n")
+            t_raw = rec.col(SLAVE_LIMB_WRENCHES, "t_s")
             ax.plot(t_raw, np.linalg.norm(raw, axis=1), lw=1, label="raw slave |f|")
-        shaped = rec.col("/master/haptic_state", f"{limb}_f_slave_n")
-        t_shaped = rec.col("/master/haptic_state", "t_s")
+        shaped = rec.col(MASTER_HAPTIC_STATE, f"{limb}_f_slave_n")
+        t_shaped = rec.col(MASTER_HAPTIC_STATE, "t_s")
         ax.plot(t_shaped, np.linalg.norm(shaped, axis=1), lw=1, label="shaped f_slave |f|")
         ax.set(xlabel=_t(rec), ylabel="force (N)", title=f"{limb.replace('_', ' ')} feedback")
     _save(fig, path)
@@ -226,15 +238,15 @@ def feedback_shaping(rec: Recording, path: Path) -> None:
 
 def virtual_floor(rec: Recording, path: Path) -> None:
     """Master feet on the virtual floor: height and floor force (Fig 5.14-5.15)."""
-    _need(rec, "/master/state")
-    t = rec.col("/master/state", "t_s")
+    _need(rec, MASTER_STATE)
+    t = rec.col(MASTER_STATE, "t_s")
     fig = Figure(figsize=(10, 5))
     ax_z, ax_f = fig.add_subplot(2, 1, 1), fig.add_subplot(2, 1, 2)
     for side in ("left", "right"):
-        ax_z.plot(t, rec.col("/master/state", f"{side}_foot")[:, 2], lw=1, label=f"{side} foot z")
-        ax_z.plot(t, rec.col("/master/state", f"{side}_floor_height_m"), lw=0.8, ls="--",
+        ax_z.plot(t, rec.col(MASTER_STATE, f"{side}_foot")[:, 2], lw=1, label=f"{side} foot z")
+        ax_z.plot(t, rec.col(MASTER_STATE, f"{side}_floor_height_m"), lw=0.8, ls="--",
                   label=f"{side} floor")  # fmt: skip
-        ax_f.plot(t, rec.col("/master/state", f"{side}_floor_force_n"), lw=1,
+        ax_f.plot(t, rec.col(MASTER_STATE, f"{side}_floor_force_n"), lw=1,
                   label=f"{side} floor Fz")  # fmt: skip
     ax_z.set(ylabel="z (m, world)", title="master feet and virtual floor")
     ax_f.set(xlabel=_t(rec), ylabel="force (N)", title="virtual-floor reaction")

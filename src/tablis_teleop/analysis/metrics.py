@@ -29,6 +29,18 @@ from tablis_teleop.analysis.latency import hop_latencies
 from tablis_teleop.analysis.recording import EFFECTORS, LIMBS, Recording
 from tablis_teleop.analysis.signals import compare, resample
 from tablis_teleop.analysis.slave_motion import slave_motion
+from tablis_teleop.topics import (
+    DELAY_PREFIX,
+    MASTER_HAPTIC_STATE,
+    OPERATOR_TARGETS,
+    SLAVE_ASSISTED_TARGETS,
+    SLAVE_BALANCE_STATE,
+    SLAVE_GROUND_TRUTH,
+    SLAVE_IK_STATE,
+    SLAVE_LIMB_WRENCHES,
+    SLAVE_SENSORS,
+    SLAVE_STABILIZER_STATE,
+)
 
 SCHEMA_VERSION = "1.0.0"
 SCHEMA_PATH = Path(__file__).with_name("metrics.schema.json")
@@ -36,9 +48,9 @@ SCHEMA_PATH = Path(__file__).with_name("metrics.schema.json")
 # (thesis 5.4: keep the static < 1 Hz and the contact > 10 Hz parts).
 RESONANCE_BAND_HZ = (1.0, 10.0)
 COMPARISONS = {  # name -> (reference topic or "actual", response)
-    "operator_to_assisted": ("/operator/targets", "/slave/assisted_targets"),
-    "assisted_to_actual": ("/slave/assisted_targets", "actual"),
-    "operator_to_actual": ("/operator/targets", "actual"),
+    "operator_to_assisted": (OPERATOR_TARGETS, SLAVE_ASSISTED_TARGETS),
+    "assisted_to_actual": (SLAVE_ASSISTED_TARGETS, "actual"),
+    "operator_to_actual": (OPERATOR_TARGETS, "actual"),
 }
 # (metric path, thesis value, thesis text, thesis section / figure)
 THESIS = (
@@ -75,10 +87,10 @@ def _stats(x: np.ndarray) -> dict[str, float]:
 # ------------------------------------------------------------------ motion
 def attach_motion(rec: Recording, robot: Any) -> None:
     """FK of the slave (``rec.motion``) at the stamps both sensors and ground truth have."""
-    if reason := _missing(rec, "/slave/sensors", "/slave/ground_truth"):
+    if reason := _missing(rec, SLAVE_SENSORS, SLAVE_GROUND_TRUTH):
         rec.motion_reason = reason
         return
-    sensors, truth = rec.series["/slave/sensors"], rec.series["/slave/ground_truth"]
+    sensors, truth = rec.series[SLAVE_SENSORS], rec.series[SLAVE_GROUND_TRUTH]
     index = {round(t, 6): i for i, t in enumerate(sensors["t_s"])}
     pairs = [(index[round(t, 6)], j) for j, t in enumerate(truth["t_s"]) if round(t, 6) in index]
     if len(pairs) < 4:
@@ -95,8 +107,8 @@ def attach_motion(rec: Recording, robot: Any) -> None:
 
 
 def _actual(rec: Recording, effector: str) -> tuple[np.ndarray, np.ndarray] | None:
-    if effector == "com" and rec.has("/slave/ground_truth", 4):
-        return rec.col("/slave/ground_truth", "t_s"), rec.col("/slave/ground_truth", "com")
+    if effector == "com" and rec.has(SLAVE_GROUND_TRUTH, 4):
+        return rec.col(SLAVE_GROUND_TRUTH, "t_s"), rec.col(SLAVE_GROUND_TRUTH, "com")
     if rec.motion is None or effector == "com":
         return None
     return rec.motion.t_s, rec.motion.frames_m[effector]
@@ -129,42 +141,42 @@ def _comparison(a, b, columns: slice) -> dict[str, Any]:
 # ---------------------------------------------------------------- sections
 def falls_metrics(rec: Recording) -> dict[str, Any]:
     """Fall latch, fall time, worst ground-truth ZMP margin and torso tilt."""
-    if reason := _missing(rec, "/slave/ground_truth"):
+    if reason := _missing(rec, SLAVE_GROUND_TRUTH):
         return skipped(reason)
-    fallen = rec.col("/slave/ground_truth", "fallen").astype(bool)
+    fallen = rec.col(SLAVE_GROUND_TRUTH, "fallen").astype(bool)
     first = int(np.argmax(fallen)) if fallen.any() else None
     return {
         "available": True, "fallen": bool(fallen.any()),
-        "fall_time_s": (float(rec.col("/slave/ground_truth", "fall_time_s")[first])
+        "fall_time_s": (float(rec.col(SLAVE_GROUND_TRUTH, "fall_time_s")[first])
                         if first is not None else None),
-        "fall_reason": (int(rec.col("/slave/ground_truth", "fall_reason")[first])
+        "fall_reason": (int(rec.col(SLAVE_GROUND_TRUTH, "fall_reason")[first])
                         if first is not None else 0),
-        "zmp_margin_m": _stats(rec.col("/slave/ground_truth", "zmp_margin_m")),
-        "max_torso_tilt_rad": float(rec.col("/slave/ground_truth", "torso_tilt_rad").max()),
+        "zmp_margin_m": _stats(rec.col(SLAVE_GROUND_TRUTH, "zmp_margin_m")),
+        "max_torso_tilt_rad": float(rec.col(SLAVE_GROUND_TRUTH, "torso_tilt_rad").max()),
     }  # fmt: skip
 
 
 def balance_metrics(rec: Recording) -> dict[str, Any]:
     """Margins (m, > 0 inside) of the ZMP, extended DCM and CCM to the predicted support region."""
-    if reason := _missing(rec, "/slave/balance_state"):
+    if reason := _missing(rec, SLAVE_BALANCE_STATE):
         return skipped(reason)
     out: dict[str, Any] = {"available": True}
     for key in ("zmp_ref_margin_m", "zmp_measured_margin_m", "dcm_margin_m", "ccm_margin_m"):
-        x = rec.col("/slave/balance_state", key)
+        x = rec.col(SLAVE_BALANCE_STATE, key)
         inside = x[np.isfinite(x)]
         out[key] = {
             **_stats(x),
             "fraction_outside": float(np.mean(inside < 0)) if inside.size else None,
         }
     out["com_velocity_limited_fraction"] = float(
-        rec.col("/slave/balance_state", "com_velocity_limited").mean()
+        rec.col(SLAVE_BALANCE_STATE, "com_velocity_limited").mean()
     )
     return out
 
 
 def tracking_metrics(rec: Recording) -> dict[str, Any]:
     """Lag and RMS error per end effector for operator -> assisted -> actual (COM: xy only)."""
-    if reason := _missing(rec, "/operator/targets"):
+    if reason := _missing(rec, OPERATOR_TARGETS):
         return skipped(reason)
     effectors = {}
     for eff in EFFECTORS:
@@ -179,13 +191,13 @@ def tracking_metrics(rec: Recording) -> dict[str, Any]:
 
 def foot_height_metrics(rec: Recording) -> dict[str, Any]:
     """Lag of the slave's sole height behind the operator's, and how high each rose (m)."""
-    if reason := _missing(rec, "/operator/targets"):
+    if reason := _missing(rec, OPERATOR_TARGETS):
         return skipped(reason)
     if rec.motion is None:
         return skipped(rec.motion_reason)
     out: dict[str, Any] = {"available": True}
     for foot in ("left_foot", "right_foot"):
-        target = (rec.col("/operator/targets", "t_s"), rec.col("/operator/targets", foot))
+        target = (rec.col(OPERATOR_TARGETS, "t_s"), rec.col(OPERATOR_TARGETS, foot))
         actual = (rec.motion.t_s, rec.motion.frames_m[foot])
         entry = _comparison(target, actual, slice(2, 3))
         if entry["available"]:
@@ -212,17 +224,17 @@ def internal_force_n(p_left: np.ndarray, p_right: np.ndarray, f_left: np.ndarray
 
 def internal_force_metrics(rec: Recording) -> dict[str, Any]:
     """Internal force between the hands from the slave's hand wrenches (world frame)."""
-    source = next((t for t in ("/slave/sensors", "/slave/limb_wrenches") if rec.has(t, 4)), None)
+    source = next((t for t in (SLAVE_SENSORS, SLAVE_LIMB_WRENCHES) if rec.has(t, 4)), None)
     if source is None:
         return skipped("no /slave/sensors or /slave/limb_wrenches hand wrenches in the bag")
     t = rec.col(source, "t_s")
     if rec.motion is not None:
         axis_source, tp = "FK of /slave/sensors", rec.motion.t_s
         pl, pr = rec.motion.frames_m["left_hand"], rec.motion.frames_m["right_hand"]
-    elif rec.has("/slave/assisted_targets", 4):
-        axis_source, tp = "/slave/assisted_targets", rec.col("/slave/assisted_targets", "t_s")
-        pl = rec.col("/slave/assisted_targets", "left_hand")
-        pr = rec.col("/slave/assisted_targets", "right_hand")
+    elif rec.has(SLAVE_ASSISTED_TARGETS, 4):
+        axis_source, tp = SLAVE_ASSISTED_TARGETS, rec.col(SLAVE_ASSISTED_TARGETS, "t_s")
+        pl = rec.col(SLAVE_ASSISTED_TARGETS, "left_hand")
+        pr = rec.col(SLAVE_ASSISTED_TARGETS, "right_hand")
     else:
         return skipped("no hand positions (FK or assisted targets) for the hand-to-hand axis")
     f = internal_force_n(resample(tp, pl, t), resample(tp, pr, t),
@@ -302,8 +314,8 @@ def decay_time_s(t_s: np.ndarray, x: np.ndarray, band_hz=RESONANCE_BAND_HZ,
 
 def feedback_energy_metrics(rec: Recording) -> dict[str, Any]:
     """Mid-band energy of the fed-back force per limb: shaped (HapticState) and raw (slave)."""
-    sources = {"shaped": ("/master/haptic_state", "{}_f_slave_n"),
-               "raw": ("/slave/limb_wrenches", "{}_force_n")}  # fmt: skip
+    sources = {"shaped": (MASTER_HAPTIC_STATE, "{}_f_slave_n"),
+               "raw": (SLAVE_LIMB_WRENCHES, "{}_force_n")}  # fmt: skip
     if not any(rec.has(topic, 16) for topic, _ in sources.values()):
         return skipped("no /master/haptic_state or /slave/limb_wrenches in the bag")
     limbs: dict[str, Any] = {}
@@ -358,15 +370,15 @@ def latency_metrics(rec: Recording) -> dict[str, Any]:
 # (its largest value; a restarted node counts from 0 again), "count": rows
 # where the column is true / the condition holds.
 COUNTERS = {
-    "humanoid_sim": ("/slave/sensors", [("command_timeouts", "command_timeouts", "last"),
-                                        ("rejected_commands", "rejected_commands", "last")]),
-    "slave_stabilizer": ("/slave/stabilizer_state", [
+    "humanoid_sim": (SLAVE_SENSORS, [("command_timeouts", "command_timeouts", "last"),
+                                     ("rejected_commands", "rejected_commands", "last")]),
+    "slave_stabilizer": (SLAVE_STABILIZER_STATE, [
         ("command_misses", "command_misses", "last"), ("stale_holds", "stale_holds", "last"),
         ("rejected_commands", "rejected_commands", "last"), ("holding_cycles", "mode", "hold")]),
-    "balance_assist": ("/slave/balance_state", [("rejected_inputs", "rejected_inputs", "last")]),
-    "ik_smoother": ("/slave/ik_state", [("rejected_inputs", "rejected_inputs", "last"),
-                                        ("not_converged_cycles", "converged", "false")]),
-    "tablis_controller": ("/master/haptic_state",
+    "balance_assist": (SLAVE_BALANCE_STATE, [("rejected_inputs", "rejected_inputs", "last")]),
+    "ik_smoother": (SLAVE_IK_STATE, [("rejected_inputs", "rejected_inputs", "last"),
+                                     ("not_converged_cycles", "converged", "false")]),
+    "tablis_controller": (MASTER_HAPTIC_STATE,
                           [("feedback_stale_cycles", "feedback_stale", "true")]),
 }  # fmt: skip
 _MODE_HOLDING = 1  # StabilizerState.MODE_HOLDING
@@ -445,7 +457,7 @@ def thesis_comparison(metrics: dict[str, Any]) -> list[dict[str, Any]]:
 def compute_metrics(rec: Recording) -> dict[str, Any]:
     """The whole ``metrics.json`` document (call :func:`attach_motion` first for FK metrics)."""
     run = rec.run_config or {}
-    stamps = [c["t_s"] for t, c in rec.series.items() if not t.startswith("/delay/")]
+    stamps = [c["t_s"] for t, c in rec.series.items() if not t.startswith(DELAY_PREFIX)]
     out: dict[str, Any] = {
         "schema_version": SCHEMA_VERSION,
         "bag": {"path": str(rec.path), "hosts": rec.hosts,

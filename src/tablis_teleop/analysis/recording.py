@@ -22,6 +22,22 @@ from tablis_teleop.analysis.bags import host_bags, read_topics
 from tablis_teleop.analysis.delay import DELAY_TOPICS, DelaySamples, delay_samples
 from tablis_teleop.analysis.slave_motion import SlaveMotion
 from tablis_teleop.core.balance.support_region import ConvexPolygon
+from tablis_teleop.topics import (
+    DELAY_PREFIX,
+    DELAY_STATISTICS,
+    MASTER_HAPTIC_STATE,
+    MASTER_STATE,
+    OPERATOR_TARGETS,
+    SLAVE_ASSISTED_TARGETS,
+    SLAVE_BALANCE_STATE,
+    SLAVE_FLOOR_HEIGHTS,
+    SLAVE_GROUND_TRUTH,
+    SLAVE_IK_STATE,
+    SLAVE_LIMB_WRENCHES,
+    SLAVE_SENSORS,
+    SLAVE_STABILIZER_STATE,
+    SLAVE_WHOLE_BODY_COMMAND,
+)
 
 LIMBS = ("left_hand", "right_hand", "left_foot", "right_foot")
 EFFECTORS = ("com", "left_hand", "right_hand", "left_foot", "right_foot")
@@ -145,19 +161,19 @@ def _delay_statistics(m: Any) -> dict[str, Any]:
 
 # topic -> (message type, row extractor); the analysis reads only these.
 EXTRACTORS: dict[str, tuple[str, Callable[[Any], dict[str, Any]]]] = {
-    "/operator/targets": ("WholeBodyTargets", _targets),
-    "/slave/assisted_targets": ("WholeBodyTargets", _targets),
-    "/slave/balance_state": ("BalanceState", _balance),
-    "/slave/sensors": ("SlaveSensors", _sensors),
-    "/slave/ground_truth": ("SlaveGroundTruth", _ground_truth),
-    "/slave/stabilizer_state": ("StabilizerState", _stabilizer),
-    "/slave/ik_state": ("IkState", _ik),
-    "/slave/whole_body_command": ("WholeBodyCommand", _command),
-    "/slave/limb_wrenches": ("LimbWrenches", _limb_forces),
-    "/slave/floor_heights": ("FloorHeights", _floor),
-    "/master/haptic_state": ("HapticState", _haptic),
-    "/master/state": ("MasterState", _master),
-    "/delay/statistics": ("DelayStatistics", _delay_statistics),
+    OPERATOR_TARGETS: ("WholeBodyTargets", _targets),
+    SLAVE_ASSISTED_TARGETS: ("WholeBodyTargets", _targets),
+    SLAVE_BALANCE_STATE: ("BalanceState", _balance),
+    SLAVE_SENSORS: ("SlaveSensors", _sensors),
+    SLAVE_GROUND_TRUTH: ("SlaveGroundTruth", _ground_truth),
+    SLAVE_STABILIZER_STATE: ("StabilizerState", _stabilizer),
+    SLAVE_IK_STATE: ("IkState", _ik),
+    SLAVE_WHOLE_BODY_COMMAND: ("WholeBodyCommand", _command),
+    SLAVE_LIMB_WRENCHES: ("LimbWrenches", _limb_forces),
+    SLAVE_FLOOR_HEIGHTS: ("FloorHeights", _floor),
+    MASTER_HAPTIC_STATE: ("HapticState", _haptic),
+    MASTER_STATE: ("MasterState", _master),
+    DELAY_STATISTICS: ("DelayStatistics", _delay_statistics),
 }
 
 
@@ -280,11 +296,11 @@ def load_recording(path: Path, on_message: Callable[[], None] | None = None) -> 
         stamps[topic] = [e[0] for e in entries]
         if any(e[2] for e in entries):
             traces[topic] = [e[2] for e in entries if e[2]]
-    pipeline = [s[0] for t, s in stamps.items() if s and not t.startswith("/delay/")]
+    pipeline = [s[0] for t, s in stamps.items() if s and not t.startswith(DELAY_PREFIX)]
     t0 = min(pipeline) if pipeline else 0.0
     series: dict[str, dict[str, Any]] = {}
     for topic, topic_rows in rows.items():
-        offset = 0.0 if topic.startswith("/delay/") else t0
+        offset = 0.0 if topic.startswith(DELAY_PREFIX) else t0
         cols: dict[str, Any] = {"t_s": np.asarray(stamps[topic]) - offset}
         for key in topic_rows[0]:
             values = [r[key] for r in topic_rows]

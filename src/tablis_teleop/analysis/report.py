@@ -39,6 +39,7 @@ from tablis_teleop.analysis.run_config import (
     summary_rows,
 )
 from tablis_teleop.analysis.tables import MetricRow, metric_rows, thesis_rows
+from tablis_teleop.topics import SLAVE_GROUND_TRUTH, SLAVE_SENSORS
 
 
 @dataclass(frozen=True)
@@ -240,7 +241,7 @@ def measure(bag: Path, progress: Progress, robot_loader=None) -> tuple[Recording
     truncated = any("incomplete bag" in w for w in rec.warnings)
     if read[0] == 0 and not truncated:
         raise BagError(f"{bag}: nothing to analyse: no readable message")
-    if rec.has("/slave/sensors", 4) and rec.has("/slave/ground_truth", 4):
+    if rec.has(SLAVE_SENSORS, 4) and rec.has(SLAVE_GROUND_TRUTH, 4):
         fk = progress.add_task("slave forward kinematics", total=1)
         _attach_robot(rec, robot_loader)
         progress.advance(fk)

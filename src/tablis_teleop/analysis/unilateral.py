@@ -20,11 +20,17 @@ from tablis_teleop.analysis.signals import compare
 from tablis_teleop.analysis.slave_motion import slave_motion
 from tablis_teleop.conversions import ns_from_time
 from tablis_teleop.core.kinematics.robot_model import RobotModel
+from tablis_teleop.topics import (
+    OPERATOR_TARGETS,
+    SLAVE_ASSISTED_TARGETS,
+    SLAVE_GROUND_TRUTH,
+    SLAVE_SENSORS,
+)
 
 THESIS = {
     "com_lag_input_to_modified_s": 0.6,  # Fig 3.16 (VIVE -> JAXON)
 }
-TOPICS = ("/operator/targets", "/slave/assisted_targets", "/slave/sensors", "/slave/ground_truth")
+TOPICS = (OPERATOR_TARGETS, SLAVE_ASSISTED_TARGETS, SLAVE_SENSORS, SLAVE_GROUND_TRUTH)
 
 
 def _position(pose_or_point) -> list[float]:
@@ -48,12 +54,12 @@ def load_unilateral(bag: Path) -> dict[str, Any]:
     joint_names: list[str] = []
     for _host, topic, _log_ns, msg in read_topics(bag, TOPICS):
         stamp_ns = ns_from_time(msg.header.stamp)
-        if topic in ("/operator/targets", "/slave/assisted_targets"):
-            store = targets if topic == "/operator/targets" else assisted
+        if topic in (OPERATOR_TARGETS, SLAVE_ASSISTED_TARGETS):
+            store = targets if topic == OPERATOR_TARGETS else assisted
             store["t"].append(stamp_ns * 1e-9)
             for key in ("com", "left_hand", "right_hand", "left_foot", "right_foot"):
                 store[key].append(_position(getattr(msg, key)))
-        elif topic == "/slave/sensors":
+        elif topic == SLAVE_SENSORS:
             joint_names = list(msg.joint_names)
             sensors[stamp_ns] = np.asarray(msg.positions_rad, dtype=float)
             traces.append(list(msg.trace))

@@ -47,6 +47,7 @@ from tablis_teleop.core.kinematics.robot_model import load_robot
 from tablis_teleop.demo import scheduled_stalls, seed_with_stall
 from tablis_teleop.orchestrator.graph import REPO_ROOT
 from tablis_teleop.orchestrator.run import RunOptions, execute, make_plan
+from tablis_teleop.topics import MASTER_HAPTIC_STATE, MASTER_STATE, OPERATOR_STATUS
 
 GRAPH = "bilateral_two_host"
 LINKS = ("nominal", "loaded", "interference", "delay_150ms")
@@ -57,9 +58,9 @@ WALK_START_S = 4.0  # sim s: the virtual operator's first step (SETS)
 
 def _lag_s(rec: Recording, effector: str, axes: slice) -> float | None:
     """Lag of the slave's ``effector`` behind the master's (s), None if not measurable."""
-    if rec.motion is None or not rec.has("/master/state", 4):
+    if rec.motion is None or not rec.has(MASTER_STATE, 4):
         return None
-    t_m, x_m = rec.col("/master/state", "t_s"), rec.col("/master/state", effector)[:, axes]
+    t_m, x_m = rec.col(MASTER_STATE, "t_s"), rec.col(MASTER_STATE, effector)[:, axes]
     c = compare(t_m, x_m, rec.motion.t_s, rec.motion.frames_m[effector][:, axes])
     return None if c is None else float(c.lag_s)
 
@@ -67,7 +68,7 @@ def _lag_s(rec: Recording, effector: str, axes: slice) -> float | None:
 def _master_sample_ages_s(bag: Path) -> np.ndarray:
     """``master_sample_age_s`` of every /operator/status message (finite values)."""
     ages = []
-    for _host, _topic, _t, msg in read_topics(bag, ("/operator/status",)):
+    for _host, _topic, _t, msg in read_topics(bag, (OPERATOR_STATUS,)):
         kv = {v.key: v.value for v in msg.status[0].values}
         if "master_sample_age_s" in kv:
             ages.append(float(kv["master_sample_age_s"]))
@@ -97,8 +98,8 @@ def bilateral_metrics(bag: Path) -> dict[str, Any]:
     ages_s = _master_sample_ages_s(bag)
     settled = ages_s[len(ages_s) // 2 :]
     feedback_s = np.zeros(0)
-    if rec.has("/master/haptic_state"):
-        feedback_s = rec.col("/master/haptic_state", "feedback_age_s")
+    if rec.has(MASTER_HAPTIC_STATE):
+        feedback_s = rec.col(MASTER_HAPTIC_STATE, "feedback_age_s")
         feedback_s = feedback_s[np.isfinite(feedback_s)]
     feedback_settled = feedback_s[len(feedback_s) // 2 :]
     return {

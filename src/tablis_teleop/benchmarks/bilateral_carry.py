@@ -49,6 +49,14 @@ from typing import Any
 import numpy as np
 
 from tablis_teleop.orchestrator.graph import REPO_ROOT
+from tablis_teleop.topics import (
+    CLOCK,
+    MASTER_VIRTUAL_OPERATOR,
+    SLAVE_CLOCK,
+    SLAVE_GROUND_TRUTH,
+    SLAVE_SENSORS,
+    TELEOP_MODE,
+)
 
 GRAVITY_MPS2 = 9.81
 PALLET_KG = 7.0
@@ -139,7 +147,7 @@ def operator_lift_s(bag: Path) -> tuple[float, float] | None:
     from tablis_teleop.analysis.bags import read_topics
 
     rows = [(m.header.stamp.sec + m.header.stamp.nanosec * 1e-9, m.intent_pose[0].position.z)
-            for _h, _t, _l, m in read_topics(bag, ("/master/virtual_operator",))]  # fmt: skip
+            for _h, _t, _l, m in read_topics(bag, (MASTER_VIRTUAL_OPERATOR,))]  # fmt: skip
     if len(rows) < 10:
         return None
     t, z = np.asarray(sorted(rows)).T
@@ -156,7 +164,7 @@ def mode_series(bag: Path) -> list[tuple[float, bool]]:
     from tablis_teleop.analysis.bags import read_topics
 
     out = []
-    for _host, _topic, _t, msg in read_topics(bag, ("/teleop/mode",)):
+    for _host, _topic, _t, msg in read_topics(bag, (TELEOP_MODE,)):
         out.append((msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9, bool(msg.dual_arm)))
     return out
 
@@ -192,7 +200,7 @@ def carry_metrics(
         raise ValueError(f"{bag}: no slave FK ({rec.motion_reason})")
     falls = falls_metrics(rec)
     t0 = rec.t0_s
-    ts = rec.col("/slave/sensors", "t_s") + t0
+    ts = rec.col(SLAVE_SENSORS, "t_s") + t0
     tm = rec.motion.t_s + t0
     frames = rec.motion.frames_m
     last_s = float(min(ts[-1], tm[-1]))
@@ -203,8 +211,8 @@ def carry_metrics(
         )
     p_l, p_r = resample(tm, frames["left_hand"], grid), resample(tm, frames["right_hand"], grid)
     # Sensors read the object's push on each hand; the hands push the object with minus that.
-    f_l = -resample(ts, rec.col("/slave/sensors", "left_hand_force_n"), grid)
-    f_r = -resample(ts, rec.col("/slave/sensors", "right_hand_force_n"), grid)
+    f_l = -resample(ts, rec.col(SLAVE_SENSORS, "left_hand_force_n"), grid)
+    f_r = -resample(ts, rec.col(SLAVE_SENSORS, "right_hand_force_n"), grid)
     u = (p_r - p_l) / np.linalg.norm(p_r - p_l, axis=1, keepdims=True)
     vector = 0.5 * (f_r - f_l)
     load = f_l[:, 2] + f_r[:, 2]
@@ -224,8 +232,8 @@ def carry_metrics(
     hands_z = 0.5 * (frames["left_hand"][:, 2] + frames["right_hand"][:, 2])
     feet_x = 0.5 * (frames["left_foot"][:, 0] + frames["right_foot"][:, 0])
     # How far the pelvis moved horizontally from where it was at the grasp (a lean or a walk).
-    tg = rec.col("/slave/ground_truth", "t_s") + t0
-    base_xy = rec.col("/slave/ground_truth", "base_pose")[:, :2]
+    tg = rec.col(SLAVE_GROUND_TRUTH, "t_s") + t0
+    base_xy = rec.col(SLAVE_GROUND_TRUTH, "base_pose")[:, :2]
     held = (tg >= grasp_at_s) & (tg <= grid[-1])
     shift = np.linalg.norm(base_xy[held] - resample(tg, base_xy, np.array([grasp_at_s]))[0], axis=1)
     modes = mode_series(bag)
@@ -294,9 +302,9 @@ def run_carry_graph(mode: str, graph: str, out: Path, distance_m: float, link: s
     if mode == "task":
         prefix: list[str] = []
         env = _env(domain_id)
-        clock = "/clock"
+        clock = CLOCK
         if graph.endswith("two_host"):
-            clock = "/slave/clock"  # the graph's hosts.slave.clock_topic
+            clock = SLAVE_CLOCK  # the graph's hosts.slave.clock_topic
             name = _slave_netns(run, 300.0)
             prefix = ["ip", "netns", "exec", name] if name else []
             # As the orchestrator sets its nodes inside the namespaces (run._base_env): the

@@ -37,6 +37,7 @@ import numpy as np
 from tablis_teleop.analysis.metrics import band_energy, decay_time_s
 from tablis_teleop.analysis.recording import load_recording
 from tablis_teleop.paths import TELEOP
+from tablis_teleop.topics import MASTER_HAPTIC_STATE, SLAVE_LIMB_WRENCHES
 
 # Sim seconds after the graph is ready: the tracker's 1 s countdown and 0.5 s
 # blend, the operator's press from 3.5 s of master time (+0.5 s rest, 0.6 s
@@ -62,7 +63,7 @@ ALL_RUNS = {**RUNS, "off": OFF}
 HANDS = {"left_hand": "soft", "right_hand": "hard"}
 HOLD_S = 3.2  # analysis window from the contact onset
 RELEASE_MARGIN_S = 0.4  # the grips start up ~3.0 s after the onset
-RAW, FED = ("/slave/limb_wrenches", "{}_force_n"), ("/master/haptic_state", "{}_f_slave_n")
+RAW, FED = (SLAVE_LIMB_WRENCHES, "{}_force_n"), (MASTER_HAPTIC_STATE, "{}_f_slave_n")
 
 
 def uniform(rec: Any, source: tuple[str, str], limb: str, dt_s: float = 0.002):

@@ -53,12 +53,17 @@ from tablis_teleop.analysis.metrics import falls_metrics
 from tablis_teleop.analysis.recording import load_recording
 from tablis_teleop.orchestrator.graph import REPO_ROOT, load_graph
 from tablis_teleop.orchestrator.run import RunOptions, execute, make_plan
+from tablis_teleop.topics import (
+    MASTER_JOINT_TORQUE_COMMAND,
+    SLAVE_GROUND_TRUTH,
+    SLAVE_JOINT_COMMAND,
+)
 
 GRAPH = "bilateral_local"
 SETS = ("operator_tracker.tracker.countdown_s=1.5", "tablis_sim.intent_start_s=4.0")
 WALK_FROM_S = 4.5  # sim s: faults land in the walk (SETS: first step at 4.0 s)
 # The commands compared with the reference, and the field that is compared.
-STREAMS = {"/slave/joint_command": "positions_rad", "/master/joint_torque_command": "effort"}
+STREAMS = {SLAVE_JOINT_COMMAND: "positions_rad", MASTER_JOINT_TORQUE_COMMAND: "effort"}
 RESUME_WINDOW_S = 0.5
 RECORDER = "graph_monitor_local"
 
@@ -116,7 +121,7 @@ def command_stream(bag: Path, topic: str) -> tuple[dict[int, np.ndarray], int]:
 def readable_until_s(bag: Path) -> float | None:
     """Stamp (s) of the last ground-truth sample readable from a bag (killed writers too)."""
     last = None
-    for _host, _topic, _log, msg in read_topics(bag, ("/slave/ground_truth",), warnings=[]):
+    for _host, _topic, _log, msg in read_topics(bag, (SLAVE_GROUND_TRUTH,), warnings=[]):
         t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
         last = t if last is None else max(last, t)
     return last

@@ -21,6 +21,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from tablis_teleop.core.network.signing import TICKS_PER_S, Frame, Signer, Verifier, channel_of
+from tablis_teleop.topics import MASTER_STATE
 
 SIZES = {"DelayProbe": 100, "LimbWrenches": 500, "MasterState": 900, "4 KB": 4096}
 
@@ -30,7 +31,7 @@ def measure(size: int, count: int) -> tuple[np.ndarray, np.ndarray]:
     key = secrets.token_bytes(32)
     signer, verifier = Signer(key, 1), Verifier(key, peer_link_id=1, own_link_id=2)
     payload = secrets.token_bytes(size)
-    channel = channel_of("/master/state")
+    channel = channel_of(MASTER_STATE)
     sign_ns, verify_ns = np.empty(count), np.empty(count)
     now = time.time_ns() // (1_000_000_000 // TICKS_PER_S)
     for k in range(count):

@@ -54,6 +54,7 @@ from pathlib import Path
 
 from tablis_teleop.benchmarks.foxglove_viewer import HeadlessViewer, format_stats
 from tablis_teleop.orchestrator.graph import REPO_ROOT
+from tablis_teleop.topics import MASTER_HAPTIC_STATE, OPERATOR_STATUS
 
 TELEOP = REPO_ROOT / "bringup_scripts" / "teleop"
 CLK_TCK = os.sysconf("SC_CLK_TCK")
@@ -290,12 +291,12 @@ def _print_link_delay(bag: Path) -> None:
         return
     delay = profile.get("delay_ms", {})
     tracker, feedback, probes = [], [], []
-    topics = ("/operator/status", "/master/haptic_state", *DELAY_TOPICS)
+    topics = (OPERATOR_STATUS, MASTER_HAPTIC_STATE, *DELAY_TOPICS)
     for _h, topic, _t, msg in read_topics(bag, topics):
         if topic in DELAY_TOPICS:
             probes.append((topic, msg))
             continue
-        if topic == "/master/haptic_state":
+        if topic == MASTER_HAPTIC_STATE:
             feedback.append(msg.feedback_age_s)
             continue
         for status in msg.status:

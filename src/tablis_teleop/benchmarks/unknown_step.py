@@ -40,6 +40,7 @@ from tablis_teleop.core.kinematics.robot_model import (
     sole_box_m,
 )
 from tablis_teleop.paths import TELEOP
+from tablis_teleop.topics import MASTER_STATE, SLAVE_FLOOR_HEIGHTS, SLAVE_SENSORS
 
 STEP_HEIGHT_M = 0.07
 SIM_S = "18"
@@ -68,8 +69,8 @@ def step_numbers(rec: Recording) -> dict[str, float]:
     trails the slave by a load-dependent amount, so their stamps are not
     compared with each other.
     """
-    t_fh = rec.col("/slave/floor_heights", "t_s")
-    left_fh = rec.col("/slave/floor_heights", "left_floor_height_m")
+    t_fh = rec.col(SLAVE_FLOOR_HEIGHTS, "t_s")
+    left_fh = rec.col(SLAVE_FLOOR_HEIGHTS, "left_floor_height_m")
     on_step = np.flatnonzero(left_fh > DETECTED_M)
     if not on_step.size:
         raise ValueError(f"left floor never above {DETECTED_M} m: max {left_fh.max():.4f} m")
@@ -78,9 +79,9 @@ def step_numbers(rec: Recording) -> dict[str, float]:
     # Slave: touch-down (left Fz back above 20 N after the swing), the sole's descent
     # speed in the 0.2 s before it (FK); then the left sole alone on the step (right
     # Fz < 20 N, its floor latched on the step) and where the feet went after.
-    t_s = rec.col("/slave/sensors", "t_s")
-    fz_l = rec.col("/slave/sensors", "left_foot_force_n")[:, 2]
-    fz_r = rec.col("/slave/sensors", "right_foot_force_n")[:, 2]
+    t_s = rec.col(SLAVE_SENSORS, "t_s")
+    fz_l = rec.col(SLAVE_SENSORS, "left_foot_force_n")[:, 2]
+    fz_r = rec.col(SLAVE_SENSORS, "right_foot_force_n")[:, 2]
     swing = np.flatnonzero((fz_l < 20.0) & (t_s < t_detect_s))
     after = np.flatnonzero((fz_l >= 20.0) & (t_s > t_s[swing[-1]])) if swing.size else []
     t_touch_s = float(t_s[after[0]]) if len(after) else float("nan")
@@ -100,16 +101,16 @@ def step_numbers(rec: Recording) -> dict[str, float]:
     # then, its highest value after. "Rose" is the step's height, not any change: on the
     # flat floor the detector latches within a few mm of 0 (runs: -1.8 to +1.8 mm), and
     # the master's floor follows that too.
-    t_m = rec.col("/master/state", "t_s")
-    master_left = rec.col("/master/state", "left_floor_height_m")
-    contact = rec.col("/master/state", "left_foot_contact").astype(bool)
+    t_m = rec.col(MASTER_STATE, "t_s")
+    master_left = rec.col(MASTER_STATE, "left_floor_height_m")
+    contact = rec.col(MASTER_STATE, "left_foot_contact").astype(bool)
     rose = np.flatnonzero(master_left > DETECTED_M)
     t_rise_s = float(t_m[rose[0]]) if rose.size else float("inf")
     liftoffs = np.flatnonzero(contact[:-1] & ~contact[1:]) + 1
     liftoffs = liftoffs[t_m[liftoffs] < t_rise_s]
-    lag = compare(t_m, rec.col("/master/state", "left_foot")[:, 2], tm, z)
-    right_slave = rec.col("/slave/floor_heights", "right_floor_height_m")
-    right_master = rec.col("/master/state", "right_floor_height_m")
+    lag = compare(t_m, rec.col(MASTER_STATE, "left_foot")[:, 2], tm, z)
+    right_slave = rec.col(SLAVE_FLOOR_HEIGHTS, "right_floor_height_m")
+    right_master = rec.col(MASTER_STATE, "right_floor_height_m")
     at_liftoff = float(master_left[liftoffs[-1]]) if liftoffs.size else float("nan")
     return {
         "t_detect_s": t_detect_s,
@@ -166,11 +167,11 @@ def single_support_forces(rec: Recording) -> dict[str, float]:
     virtual floor gives ~200 N. Slave single support: one sole under 20 N;
     master: one pedal in contact with its virtual floor.
     """
-    fz_l = rec.col("/slave/sensors", "left_foot_force_n")[:, 2]
-    fz_r = rec.col("/slave/sensors", "right_foot_force_n")[:, 2]
+    fz_l = rec.col(SLAVE_SENSORS, "left_foot_force_n")[:, 2]
+    fz_r = rec.col(SLAVE_SENSORS, "right_foot_force_n")[:, 2]
     right_alone, left_alone = (fz_l < 20.0) & (fz_r >= 20.0), (fz_r < 20.0) & (fz_l >= 20.0)
     slave = np.concatenate([fz_r[right_alone], fz_l[left_alone]])
-    state = rec.series["/master/state"]
+    state = rec.series[MASTER_STATE]
     on_l = np.asarray(state["left_foot_contact"], dtype=bool)
     on_r = np.asarray(state["right_foot_contact"], dtype=bool)
     master = np.concatenate([np.asarray(state["left_floor_force_n"])[on_l & ~on_r],

@@ -74,15 +74,24 @@ from tablis_teleop.nodes.lockstep import (
 )
 from tablis_teleop.nodes.messaging import publisher, subscribe
 from tablis_teleop.nodes.params import declare_params
+from tablis_teleop.topics import (
+    OPERATOR_TARGETS,
+    SLAVE_ASSISTED_TARGETS,
+    SLAVE_BALANCE_STATE,
+    SLAVE_FLOOR_HEIGHTS,
+    SLAVE_SENSORS,
+    SLAVE_STABILIZER_STATE,
+    SLAVE_WHOLE_BODY_COMMAND,
+)
 from tablis_teleop.wire import from_msg, to_msg
 
-OPERATOR_TOPIC = "/operator/targets"
-COMMAND_TOPIC = "/slave/whole_body_command"
-SENSORS_TOPIC = "/slave/sensors"
-STABILIZER_TOPIC = "/slave/stabilizer_state"
-FLOOR_TOPIC = "/slave/floor_heights"
-ASSISTED_TOPIC = "/slave/assisted_targets"
-STATE_TOPIC = "/slave/balance_state"
+OPERATOR_TOPIC = OPERATOR_TARGETS
+COMMAND_TOPIC = SLAVE_WHOLE_BODY_COMMAND
+SENSORS_TOPIC = SLAVE_SENSORS
+STABILIZER_TOPIC = SLAVE_STABILIZER_STATE
+FLOOR_TOPIC = SLAVE_FLOOR_HEIGHTS
+ASSISTED_TOPIC = SLAVE_ASSISTED_TARGETS
+STATE_TOPIC = SLAVE_BALANCE_STATE
 
 
 @dataclass(frozen=True)

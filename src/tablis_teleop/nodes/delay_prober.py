@@ -51,9 +51,10 @@ from tablis_teleop.nodes.base import RELIABLE_QOS, run_node, wall_ns
 from tablis_teleop.nodes.lockstep import LockstepConfig, is_lockstep
 from tablis_teleop.nodes.params import declare_params
 from tablis_teleop.nodes.probe_reflector import PROBE_QOS, ProbeReflector, probe_topics
+from tablis_teleop.topics import DELAY_COMPLETED, DELAY_STATISTICS
 
-STATISTICS_TOPIC = "/delay/statistics"
-COMPLETED_TOPIC = "/delay/completed"
+STATISTICS_TOPIC = DELAY_STATISTICS
+COMPLETED_TOPIC = DELAY_COMPLETED
 
 
 @dataclass(frozen=True)

@@ -69,10 +69,11 @@ from tablis_teleop.nodes.lockstep import (
 from tablis_teleop.nodes.messaging import publisher, subscribe
 from tablis_teleop.nodes.params import declare_params
 from tablis_teleop.nodes.teleop_mode import MODE_QOS, MODE_TOPIC
+from tablis_teleop.topics import SLAVE_FLOOR_HEIGHTS, SLAVE_SENSORS
 from tablis_teleop.wire import from_msg, to_msg
 
-SENSORS_TOPIC = "/slave/sensors"
-FLOOR_TOPIC = "/slave/floor_heights"
+SENSORS_TOPIC = SLAVE_SENSORS
+FLOOR_TOPIC = SLAVE_FLOOR_HEIGHTS
 
 
 @dataclass(frozen=True)

@@ -52,6 +52,7 @@ from tablis_teleop.nodes.base import run_node, wall_ns
 from tablis_teleop.nodes.on_demand import OnDemandReader, helper_node
 from tablis_teleop.nodes.params import declare_params
 from tablis_teleop.orchestrator.recorder import BagRecorder, clock_ns_from_cdr
+from tablis_teleop.topics import CLOCK
 
 _RECORD_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=200, reliability=ReliabilityPolicy.BEST_EFFORT
@@ -104,10 +105,10 @@ class GraphMonitor(Node):
         self._sim_time_s: float | None = None
         self._last_sim_report = -1.0
         # Sim-time log times: the newest sample of this host's clock (remapped /clock).
-        self._clock_topic = self.resolve_topic_name("/clock")
+        self._clock_topic = self.resolve_topic_name(CLOCK)
         self._log_clock_ns: int | None = 0 if self.config.log_time == "sim" else None
         # Lockstep runs: the orchestrator measures run length in sim time.
-        self._clock_reader = OnDemandReader(helper_node(self), ClockMsg, "/clock")
+        self._clock_reader = OnDemandReader(helper_node(self), ClockMsg, CLOCK)
         self._timer = self.create_timer(self.config.report_period_s, self._poll)
 
     def _wanted(self, topic: str) -> bool:

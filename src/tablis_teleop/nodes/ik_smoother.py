@@ -66,13 +66,14 @@ from tablis_teleop.nodes.lockstep import (
 from tablis_teleop.nodes.messaging import publisher, subscribe
 from tablis_teleop.nodes.params import declare_params
 from tablis_teleop.nodes.teleop_mode import MODE_QOS, MODE_TOPIC
+from tablis_teleop.topics import SLAVE_ASSISTED_TARGETS, SLAVE_IK_STATE, SLAVE_WHOLE_BODY_COMMAND
 from tablis_teleop.wire import from_msg, light_class, light_conversions, to_msg
 
 _LIGHT_IK_STATE = light_class(IkState)
 
-TARGETS_TOPIC = "/slave/assisted_targets"
-COMMAND_TOPIC = "/slave/whole_body_command"
-STATE_TOPIC = "/slave/ik_state"
+TARGETS_TOPIC = SLAVE_ASSISTED_TARGETS
+COMMAND_TOPIC = SLAVE_WHOLE_BODY_COMMAND
+STATE_TOPIC = SLAVE_IK_STATE
 
 
 @dataclass(frozen=True)

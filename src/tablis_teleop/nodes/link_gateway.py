@@ -96,8 +96,9 @@ from tablis_teleop.nodes.link_services import ServiceRelay, parse_service
 from tablis_teleop.nodes.lockstep import LINK_QOS
 from tablis_teleop.nodes.params import declare_params
 from tablis_teleop.nodes.probe_reflector import PROBE_QOS
+from tablis_teleop.topics import LINK_STATUS, link_frame_topic
 
-STATUS_TOPIC = "/link/status"
+STATUS_TOPIC = LINK_STATUS
 LINK_DISCOVERY_ENV = "TABLIS_LINK_DISCOVERY_RANGE"
 LINK_PEERS_ENV = "TABLIS_LINK_STATIC_PEERS"
 HOST_LINK_IDS = {"master": 1, "slave": 2}
@@ -225,7 +226,7 @@ class LinkGateway:
         self.key_mismatch: str | None = None
         self._warned_at = 0.0
         self._link_pubs = {
-            s: link.create_publisher(LinkFrame, f"/link/{c.host}/{s}", q)
+            s: link.create_publisher(LinkFrame, link_frame_topic(c.host, s), q)
             for s, q in LINK_TOPIC_QOS.items()
         }
         sends = [parse_route(e, f"send[{i}]") for i, e in enumerate(c.send)]
@@ -249,7 +250,10 @@ class LinkGateway:
             )
         for stream, qos in LINK_TOPIC_QOS.items():
             link.create_subscription(
-                LinkFrame, f"/link/{c.peer}/{stream}", lambda m, s=stream: self._on_frame(s, m), qos
+                LinkFrame,
+                link_frame_topic(c.peer, stream),
+                lambda m, s=stream: self._on_frame(s, m),
+                qos,
             )
         self.wake_local = lambda: None  # main() sets the local executor's wake
         self.services = ServiceRelay(

@@ -86,17 +86,27 @@ from tablis_teleop.nodes.lockstep import release_sim_clock
 from tablis_teleop.nodes.messaging import subscribe
 from tablis_teleop.nodes.on_demand import OnDemandReader, helper_node
 from tablis_teleop.nodes.params import declare_params
+from tablis_teleop.topics import (
+    DELAY_STATISTICS,
+    MASTER_JOINT_STATES,
+    MASTER_STATE,
+    SLAVE_BALANCE_STATE,
+    SLAVE_GROUND_TRUTH,
+    SLAVE_SENSORS,
+    SLAVE_STABILIZER_STATE,
+    TELEOP_MODE,
+)
 
 URL_LINE = "live view: ws://{host}:{port}"  # the line the orchestrator's log shows
-# Topics of other nodes (their modules import heavy simulators; names kept here for the view).
-SENSORS_TOPIC = "/slave/sensors"
-GROUND_TRUTH_TOPIC = "/slave/ground_truth"
-BALANCE_TOPIC = "/slave/balance_state"
-STABILIZER_TOPIC = "/slave/stabilizer_state"
-MASTER_JOINTS_TOPIC = "/master/joint_states"
-MASTER_STATE_TOPIC = "/master/state"
-DELAY_TOPIC = "/delay/statistics"
-MODE_TOPIC = "/teleop/mode"
+# Topics of other nodes (from topics.py, not their modules: those import heavy simulators).
+SENSORS_TOPIC = SLAVE_SENSORS
+GROUND_TRUTH_TOPIC = SLAVE_GROUND_TRUTH
+BALANCE_TOPIC = SLAVE_BALANCE_STATE
+STABILIZER_TOPIC = SLAVE_STABILIZER_STATE
+MASTER_JOINTS_TOPIC = MASTER_JOINT_STATES
+MASTER_STATE_TOPIC = MASTER_STATE
+DELAY_TOPIC = DELAY_STATISTICS
+MODE_TOPIC = TELEOP_MODE
 LATCHED_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
     depth=1,

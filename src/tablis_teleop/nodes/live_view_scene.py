@@ -35,6 +35,7 @@ from tablis_teleop.core.types import TeleopState
 from tablis_teleop.core.view.link_poses import LinkPoses
 from tablis_teleop.core.view.markers import Arrow, BalanceMarkers, balance_markers, force_arrow
 from tablis_teleop.core.view.meshes import MeshPart
+from tablis_teleop.topics import TELEOP_MODE
 
 WORLD_FRAME = "world"
 STYLE = {
@@ -274,7 +275,7 @@ DELAY_SCHEMA = {
 MODE_SCHEMA = {
     "title": "tablis.TeleopMode",
     "type": "object",
-    "description": "/teleop/mode",
+    "description": TELEOP_MODE,
     "properties": {
         "state": {"type": "string"},
         "dual_arm": {"type": "boolean"},

@@ -96,12 +96,13 @@ from tablis_teleop.nodes.lockstep import (
 )
 from tablis_teleop.nodes.messaging import publisher, subscribe
 from tablis_teleop.nodes.params import declare_params
+from tablis_teleop.topics import CLOCK, MASTER_STATE, OPERATOR_STATUS, OPERATOR_TARGETS
 from tablis_teleop.wire import from_msg, to_msg
 
-TARGETS_TOPIC = "/operator/targets"
-STATUS_TOPIC = "/operator/status"
-CLOCK_TOPIC = "/clock"
-MASTER_STATE_TOPIC = "/master/state"
+TARGETS_TOPIC = OPERATOR_TARGETS
+STATUS_TOPIC = OPERATOR_STATUS
+CLOCK_TOPIC = CLOCK
+MASTER_STATE_TOPIC = MASTER_STATE
 _MODES = {
     SetTeleopMode.Request.IDLE: TrackerMode.IDLE,
     SetTeleopMode.Request.SYNC: TrackerMode.SYNC,

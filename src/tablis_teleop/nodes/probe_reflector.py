@@ -22,6 +22,7 @@ from tablis_interfaces.msg import DelayProbe
 
 from tablis_teleop.core.network.sim_probe import reflect_time_ns
 from tablis_teleop.nodes.base import wall_ns
+from tablis_teleop.topics import delay_probe_topics
 
 # Best effort like the thesis' UDP link, but a deep history: after a link
 # stall the delayed probes arrive in one burst, and every one of them must be
@@ -31,9 +32,8 @@ PROBE_QOS = QoSProfile(
 )
 
 
-def probe_topics(segment: str) -> tuple[str, str]:
-    """(outgoing, returning) topic names of one delay segment."""
-    return f"/delay/probe/{segment}/out", f"/delay/probe/{segment}/back"
+#: (outgoing, returning) topic names of one delay segment.
+probe_topics = delay_probe_topics
 
 
 class ProbeReflector:

@@ -83,13 +83,20 @@ from tablis_teleop.nodes.messaging import publisher, subscribe
 from tablis_teleop.nodes.params import declare_params
 from tablis_teleop.nodes.probe_reflector import ProbeReflector
 from tablis_teleop.nodes.teleop_mode import MODE_QOS, MODE_TOPIC
+from tablis_teleop.topics import (
+    SLAVE_FLOOR_HEIGHTS,
+    SLAVE_JOINT_COMMAND,
+    SLAVE_SENSORS,
+    SLAVE_STABILIZER_STATE,
+    SLAVE_WHOLE_BODY_COMMAND,
+)
 from tablis_teleop.wire import from_msg, to_msg
 
-SENSORS_TOPIC = "/slave/sensors"
-WHOLE_BODY_TOPIC = "/slave/whole_body_command"
-JOINT_COMMAND_TOPIC = "/slave/joint_command"
-STATE_TOPIC = "/slave/stabilizer_state"
-FLOOR_TOPIC = "/slave/floor_heights"
+SENSORS_TOPIC = SLAVE_SENSORS
+WHOLE_BODY_TOPIC = SLAVE_WHOLE_BODY_COMMAND
+JOINT_COMMAND_TOPIC = SLAVE_JOINT_COMMAND
+STATE_TOPIC = SLAVE_STABILIZER_STATE
+FLOOR_TOPIC = SLAVE_FLOOR_HEIGHTS
 
 
 @dataclass(frozen=True)

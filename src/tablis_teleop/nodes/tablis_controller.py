@@ -90,15 +90,24 @@ from tablis_teleop.nodes.messaging import publisher, subscribe
 from tablis_teleop.nodes.params import declare_params
 from tablis_teleop.nodes.probe_reflector import ProbeReflector
 from tablis_teleop.nodes.teleop_mode import MODE_QOS, MODE_TOPIC
+from tablis_teleop.topics import (
+    MASTER_HAPTIC_STATE,
+    MASTER_JOINT_STATES,
+    MASTER_JOINT_TORQUE_COMMAND,
+    MASTER_MOTOR_THERMAL,
+    MASTER_STATE,
+    SLAVE_FLOOR_HEIGHTS,
+    SLAVE_LIMB_WRENCHES,
+)
 from tablis_teleop.wire import from_msg, to_msg
 
-JOINT_STATE_TOPIC = "/master/joint_states"
-COMMAND_TOPIC = "/master/joint_torque_command"
-WRENCHES_TOPIC = "/slave/limb_wrenches"
-FLOOR_TOPIC = "/slave/floor_heights"
-HAPTIC_TOPIC = "/master/haptic_state"
-STATE_TOPIC = "/master/state"
-THERMAL_TOPIC = "/master/motor_thermal"
+JOINT_STATE_TOPIC = MASTER_JOINT_STATES
+COMMAND_TOPIC = MASTER_JOINT_TORQUE_COMMAND
+WRENCHES_TOPIC = SLAVE_LIMB_WRENCHES
+FLOOR_TOPIC = SLAVE_FLOOR_HEIGHTS
+HAPTIC_TOPIC = MASTER_HAPTIC_STATE
+STATE_TOPIC = MASTER_STATE
+THERMAL_TOPIC = MASTER_MOTOR_THERMAL
 
 
 @dataclass(frozen=True)

@@ -91,10 +91,11 @@ from tablis_teleop.nodes.base import run_node
 from tablis_teleop.nodes.lockstep import is_lockstep, release_sim_clock
 from tablis_teleop.nodes.on_demand import OnDemandReader, helper_node
 from tablis_teleop.nodes.params import declare_params
+from tablis_teleop.topics import CLOCK, SLAVE_SENSORS, TELEOP_MODE, TELEOP_SET_MODE
 
-SET_MODE_SERVICE = "/teleop/set_mode"
-MODE_TOPIC = "/teleop/mode"
-SENSORS_TOPIC = "/slave/sensors"
+SET_MODE_SERVICE = TELEOP_SET_MODE
+MODE_TOPIC = TELEOP_MODE
+SENSORS_TOPIC = SLAVE_SENSORS
 UNKNOWN_TERRAIN_PARAMETER = "unknown_terrain"
 MODE_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -137,7 +138,7 @@ class TeleopModeNode(Node):
         self._readers = helper_node(self)
         self._sensors = OnDemandReader(self._readers, SlaveSensors, SENSORS_TOPIC)
         self._clock_reader = (
-            OnDemandReader(self._readers, ClockMsg, "/clock") if self.lockstep else None
+            OnDemandReader(self._readers, ClockMsg, CLOCK) if self.lockstep else None
         )
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._balance = AsyncParameterClient(self, c.balance_node) if c.balance_node else None

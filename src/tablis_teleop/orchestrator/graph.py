@@ -49,9 +49,10 @@ import yaml
 from tablis_teleop.core.config import DuplicateKeyError, safe_load_unique
 from tablis_teleop.core.errors import ConfigError
 from tablis_teleop.paths import CONFIG_DIR, REPO_ROOT
+from tablis_teleop.topics import CLOCK
 
 LOCAL_HOST = "local"
-CLOCK_TOPIC = "/clock"
+CLOCK_TOPIC = CLOCK
 
 _NAME_RE = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
 _TOPIC_RE = re.compile(r"^(/[A-Za-z][A-Za-z0-9_]*)+$")

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 from tablis_teleop.core.network.profiles import Direction, LinkModel, LinkProfile
 from tablis_teleop.core.network.sim_link import NS_PER_S, SimLink, stream_id
+from tablis_teleop.topics import delay_probe_topics
 
 LOST = -1  # a sim time of a probe the link dropped
 
@@ -60,8 +61,7 @@ class SimProbePath:
         start_ns: int,
     ) -> None:
         self.segment = segment
-        out_topic = f"/delay/probe/{segment}/out"
-        back_topic = f"/delay/probe/{segment}/back"
+        out_topic, back_topic = delay_probe_topics(segment)
         self._out: SimLink | None = None
         self._back: LinkModel | None = None
         if profile is not None:

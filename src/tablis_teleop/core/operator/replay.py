@@ -82,6 +82,7 @@ from tablis_teleop.core.config import param, require
 from tablis_teleop.core.errors import ConfigError
 from tablis_teleop.core.operator.sample import TRACKERS, OperatorSample
 from tablis_teleop.core.operator.source import OperatorSource
+from tablis_teleop.topics import OPERATOR_TRACKER_SAMPLES
 
 Vec = NDArray[np.float64]
 
@@ -95,7 +96,7 @@ CSV_COLUMNS: tuple[str, ...] = (
 )
 JSON_SCHEMA_NAME = "tablis_teleop/OperatorSample"
 ROS_TARGETS_SCHEMA_NAME = "tablis_interfaces/msg/WholeBodyTargets"
-DEFAULT_MCAP_TOPIC = "/operator/tracker_samples"
+DEFAULT_MCAP_TOPIC = OPERATOR_TRACKER_SAMPLES
 _POSE_ARRAY = {"type": "array", "items": {"type": "number"}, "minItems": 7, "maxItems": 7}
 #: JSON schema stored in MCAP files written by :func:`write_mcap`.
 MCAP_JSON_SCHEMA: dict[str, Any] = {
