@@ -5,7 +5,8 @@ Run: ``python -m sim.nodes.humanoid_sim`` (orchestrator executable ``sim.nodes.h
 Topics:
     out  /clock                  rosgraph_msgs/Clock: sim time t (lockstep only)
     out  /slave/sensors          SlaveSensors at t, every control period (2 ms)
-    out  /slave/ground_truth     SlaveGroundTruth every ``ground_truth_period_s`` (evaluation only)
+    out  /slave/ground_truth     SlaveGroundTruth every ``ground_truth_period_s`` (evaluation only),
+                                 from the first physics step on (t = 0 has no contact forces)
     out  /slave/limb_wrenches    LimbWrenches: the four wrenches of the sensor sample (same stamp
                                  and trace), every ``limb_wrenches_decimation``-th sample
                                  (default every control period); the force feedback to the master
@@ -145,7 +146,7 @@ class HumanoidSimNode(Node):
         self.stale_commands = 0  # lockstep: commands of an earlier step (ignored)
         self._applied_trace: tuple = ()
         self._applied_received_ns = 0
-        self._last_gt_ns = -(10**18)
+        self._last_gt_ns = 0  # the first ground truth at one period (see _publish)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         lockstep = c.mode == "lockstep"
         if lockstep and self.substeps * self.world.dt_ns != c.period_ns:
@@ -317,7 +318,13 @@ class HumanoidSimNode(Node):
         self._sensors_pub.publish(to_msg(sensors))
         if self.steps % self.config.limb_wrenches_decimation == 0:
             self._wrenches_pub.publish(to_msg(sensors.limb_wrenches()))
-        if self.world.t_ns - self._last_gt_ns >= round(self.config.ground_truth_period_s * 1e9):
+        # No ground truth before the first physics step: PyBullet has computed no contact
+        # forces yet, so the support polygon and ZMP margin of t = 0 are not measured (they
+        # read "no contact"); whether a recorder caught that sample was a start-up race.
+        gt_due = self.world.t_ns - self._last_gt_ns >= round(
+            self.config.ground_truth_period_s * 1e9
+        )
+        if self.steps > 0 and gt_due:
             self._last_gt_ns = self.world.t_ns
             truth = replace(self.world.ground_truth(), stamp_ns=stamp_ns)
             self._truth_pub.publish(to_msg(truth))

@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from tablis_interfaces.msg import LimbWrenches, SlaveGroundTruth, SlaveSensors, WholeBodyCommand
 
+from sim.nodes import humanoid_sim
 from sim.nodes.humanoid_sim import HumanoidSimNode
 from tablis_teleop.conversions import from_msg, ns_from_time, to_msg
 from tablis_teleop.core.errors import ConfigError
@@ -92,6 +95,33 @@ def test_lockstep_steps_exactly_when_the_command_of_t_arrives(ros, robot):
     assert last.left_foot.in_contact and last.right_foot.in_contact
     assert [s.stage for s in last.trace][-1] == "humanoid_sim"
     assert io["truth"] and not io["truth"][-1].fallen
+
+
+def test_ground_truth_starts_after_the_first_step_with_the_feet_measured(ros, robot, monkeypatch):
+    """No ground truth for t = 0: it has no contact forces (no physics step yet).
+
+    What the node publishes is read at its publisher: a reader on the best-effort stream may
+    or may not have matched before the sample of t = 0 (the race this rule removes).
+    """
+    sent: list[int] = []
+    make_publisher = humanoid_sim.publisher
+
+    def recording(node, msg_type, topic, qos):
+        pub = make_publisher(node, msg_type, topic, qos)
+        if msg_type is SlaveGroundTruth:
+            publish = pub.publish
+            pub.publish = lambda msg: (sent.append(ns_from_time(msg.header.stamp)), publish(msg))
+        return pub
+
+    monkeypatch.setattr(humanoid_sim, "publisher", recording)
+    node, io = setup(ros, ground_truth_period_s=0.004)
+    wait_for_start(ros, node, io)
+    assert sent == []  # the sensors of t = 0 are out, its ground truth is not
+    step_lockstep(ros, node, io, robot, 4)
+    assert sent == [4 * MS, 8 * MS]  # then on the period's grid, as before
+    assert ros.spin_until(lambda: len(io["truth"]) == 2, timeout_s=5.0)
+    for truth in io["truth"]:  # both feet measured: a support polygon, a finite margin
+        assert len(truth.support_polygon.points) >= 3 and math.isfinite(truth.zmp_margin_m)
 
 
 def test_lockstep_waits_for_the_first_command_without_offering_t0_again(ros, robot):
